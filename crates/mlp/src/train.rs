@@ -1,0 +1,395 @@
+//! Training: standardise, split off a validation set, then mini-batch back-propagation
+//! through the [`Curriculum`] stages with early stopping in the last stage.
+//!
+//! For a given network seed and [`TrainConfig::seed`] training is bit-for-bit reproducible
+//! on a given platform: it runs on one thread, sums in a fixed order and draws the split and
+//! every shuffle from one seeded SplitMix64. (Across platforms the sigmoid's `exp` may differ
+//! in the last bit.)
+
+use thiserror::Error;
+
+use crate::backprop::{Trace, zero_gradient};
+use crate::curriculum::Curriculum;
+use crate::dense::DenseGradient;
+use crate::network::Network;
+use crate::optimizer::{Optimizer, OptimizerState};
+use crate::rng::SplitMix64;
+use crate::standardisation::Standardisation;
+
+/// One learning pattern: a raw input (feature-point movements), its raw target (muscle
+/// parameters) and the strength that places it in the curriculum.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pattern {
+    /// Raw input, `[network inputs]`.
+    pub input: Vec<f32>,
+    /// Raw target output, `[network outputs]`.
+    pub target: Vec<f32>,
+    /// How strong the contraction or expression is; weaker patterns are learned first.
+    /// Any finite scale works; the paper's 11 steps are `k / 10` for `k = 0..=10`.
+    pub strength: f32,
+}
+
+impl Pattern {
+    /// A pattern from its parts.
+    pub fn new(input: Vec<f32>, target: Vec<f32>, strength: f32) -> Self {
+        Self { input, target, strength }
+    }
+}
+
+/// Every training parameter. Losses are mean squared errors in standardised output units
+/// (1.0 is the error of always predicting the training mean).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainConfig {
+    /// Step size `η` of the optimiser; under Adam about the largest change of one weight per
+    /// step (default: 0.001, Kingma and Ba's default, and the best of 0.001, 0.003 and 0.01
+    /// on the paper-sized set of `examples/timing.rs`; SGD with momentum 0.9 wants about
+    /// 0.02).
+    pub learning_rate: f32,
+    /// Update rule (default: [`Optimizer::ADAM`]).
+    pub optimizer: Optimizer,
+    /// Patterns per gradient step; the last batch of an epoch may be smaller (default: 16,
+    /// about nine steps per epoch over the paper's 143 patterns).
+    pub batch_size: usize,
+    /// Most epochs of the last stage, the one holding every training pattern (default: 4000).
+    pub epochs: usize,
+    /// Epochs of each earlier curriculum stage (default: 100).
+    pub epochs_per_stage: usize,
+    /// Epochs without a new lowest validation loss after which the last stage stops, keeping
+    /// the weights of the lowest (default: 300). Needs a validation set.
+    pub patience: usize,
+    /// Fraction of the patterns held out for validation, rounded to the nearest count, in
+    /// `[0, 1)` (default: 0.1). With no validation patterns, the last stage runs all
+    /// `epochs` and keeps the final weights.
+    pub validation_fraction: f32,
+    /// Number of curriculum stages; 1 trains on every pattern from the start
+    /// (default: 11, the paper's 11 strength steps).
+    pub curriculum_stages: usize,
+    /// Seed of the validation split and the shuffles (default: 0). The initial weights come
+    /// from the seed given to [`Network::new`].
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            learning_rate: 0.001,
+            optimizer: Optimizer::ADAM,
+            batch_size: 16,
+            epochs: 4000,
+            epochs_per_stage: 100,
+            patience: 300,
+            validation_fraction: 0.1,
+            curriculum_stages: 11,
+            seed: 0,
+        }
+    }
+}
+
+/// What one curriculum stage did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageReport {
+    /// Training patterns in the stage.
+    pub patterns: usize,
+    /// Strength of the strongest pattern in the stage.
+    pub max_strength: f32,
+    /// Epochs run.
+    pub epochs: usize,
+    /// Mean loss over the stage's patterns during its last epoch.
+    pub training_loss: f32,
+}
+
+/// What training did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainReport {
+    /// The stages in the order run, weakest first.
+    pub stages: Vec<StageReport>,
+    /// Indices (into the patterns given) of the patterns trained on.
+    pub training_indices: Vec<usize>,
+    /// Indices of the patterns held out for validation, e.g. for an open test.
+    pub validation_indices: Vec<usize>,
+    /// Lowest validation loss of the last stage, whose weights the network keeps; `None`
+    /// without a validation set.
+    pub best_validation_loss: Option<f32>,
+    /// Whether the last stage stopped for lack of improvement before `epochs`.
+    pub stopped_early: bool,
+}
+
+/// Why training could not run or did not finish.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum TrainError {
+    /// No patterns were given.
+    #[error("no training patterns were given")]
+    NoPatterns,
+    /// A pattern's input or target length differs from the network's.
+    #[error("pattern {pattern}: {part} has {found} values, the network has {expected}")]
+    PatternShape {
+        /// Index of the pattern.
+        pattern: usize,
+        /// `"input"` or `"target"`.
+        part: &'static str,
+        /// The network's input or output count.
+        expected: usize,
+        /// The pattern's length.
+        found: usize,
+    },
+    /// A pattern holds NaN or an infinity.
+    #[error("pattern {pattern}: its {part} is not finite")]
+    NonFinitePattern {
+        /// Index of the pattern.
+        pattern: usize,
+        /// `"input"`, `"target"` or `"strength"`.
+        part: &'static str,
+    },
+    /// A configuration value is out of range.
+    #[error("invalid training configuration: {0}")]
+    InvalidConfig(&'static str),
+    /// The validation split left nothing to train on.
+    #[error("all {patterns} patterns went to validation; lower validation_fraction")]
+    NoTrainingPatterns {
+        /// Number of patterns given.
+        patterns: usize,
+    },
+    /// The loss became NaN or infinite; the learning rate is too high. The network is left
+    /// as it was before training.
+    #[error("training diverged in stage {stage}, epoch {epoch}; lower the learning rate")]
+    Diverged {
+        /// Curriculum stage, first stage 0.
+        stage: usize,
+        /// Epoch within the stage, first epoch 0.
+        epoch: usize,
+    },
+}
+
+impl TrainConfig {
+    fn check(&self) -> Result<(), TrainError> {
+        let fail = |reason| Err(TrainError::InvalidConfig(reason));
+        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
+            return fail("learning_rate must be positive and finite");
+        }
+        if self.batch_size == 0 {
+            return fail("batch_size must be at least 1");
+        }
+        if self.epochs == 0 {
+            return fail("epochs must be at least 1");
+        }
+        if !(0.0..1.0).contains(&self.validation_fraction) {
+            return fail("validation_fraction must lie in [0, 1)");
+        }
+        self.optimizer.check().map_err(TrainError::InvalidConfig)
+    }
+}
+
+/// The patterns standardised once, as contiguous rows.
+struct StandardisedPatterns {
+    inputs: Vec<f32>,
+    targets: Vec<f32>,
+    input_width: usize,
+    target_width: usize,
+}
+
+impl StandardisedPatterns {
+    fn new(network: &Network, patterns: &[Pattern]) -> Self {
+        let (input_width, target_width) = (network.input_count(), network.output_count());
+        let mut inputs = vec![0.0; patterns.len() * input_width];
+        let mut targets = vec![0.0; patterns.len() * target_width];
+        let rows = inputs.chunks_exact_mut(input_width).zip(targets.chunks_exact_mut(target_width));
+        for ((input, target), pattern) in rows.zip(patterns) {
+            network.input_standardisation.standardise_into(&pattern.input, input);
+            network.output_standardisation.standardise_into(&pattern.target, target);
+        }
+        Self { inputs, targets, input_width, target_width }
+    }
+
+    fn input(&self, pattern: usize) -> &[f32] {
+        &self.inputs[pattern * self.input_width..][..self.input_width]
+    }
+
+    fn target(&self, pattern: usize) -> &[f32] {
+        &self.targets[pattern * self.target_width..][..self.target_width]
+    }
+}
+
+/// Everything one training run reuses from step to step, so that steps allocate nothing.
+struct TrainingState {
+    data: StandardisedPatterns,
+    trace: Trace,
+    gradient: Vec<DenseGradient>,
+    optimizer: OptimizerState,
+    learning_rate: f32,
+    batch_size: usize,
+}
+
+impl TrainingState {
+    fn new(network: &Network, config: &TrainConfig, data: StandardisedPatterns) -> Self {
+        Self {
+            data,
+            trace: Trace::new(network),
+            gradient: zero_gradient(network),
+            optimizer: OptimizerState::new(config.optimizer, &network.layers),
+            learning_rate: config.learning_rate,
+            batch_size: config.batch_size,
+        }
+    }
+
+    /// One pass over `order` in mini-batches, one optimiser step per batch; returns the mean
+    /// of the patterns' losses, each taken just before the step of its batch.
+    fn epoch(&mut self, network: &mut Network, order: &[usize]) -> f32 {
+        let mut loss_sum = 0.0f64;
+        for batch in order.chunks(self.batch_size) {
+            for g in &mut self.gradient {
+                g.weights.fill(0.0);
+                g.biases.fill(0.0);
+            }
+            for &p in batch {
+                let (input, target) = (self.data.input(p), self.data.target(p));
+                let loss = self.trace.accumulate_gradient(network, input, target, &mut self.gradient);
+                loss_sum += f64::from(loss);
+            }
+            let mean = 1.0 / batch.len() as f32;
+            for g in &mut self.gradient {
+                for v in g.weights.iter_mut().chain(&mut g.biases) {
+                    *v *= mean;
+                }
+            }
+            self.optimizer.step(self.learning_rate, &mut network.layers, &self.gradient);
+        }
+        (loss_sum / order.len() as f64) as f32
+    }
+
+    /// Mean loss over the patterns `indices`.
+    fn mean_loss(&mut self, network: &Network, indices: &[usize]) -> f32 {
+        let sum: f64 = indices
+            .iter()
+            .map(|&p| {
+                let (input, target) = (self.data.input(p), self.data.target(p));
+                f64::from(self.trace.loss(network, input, target))
+            })
+            .sum();
+        (sum / indices.len() as f64) as f32
+    }
+}
+
+impl Network {
+    /// Trains the network on `patterns`, starting from its current weights:
+    ///
+    /// 1. a seeded shuffle holds out `validation_fraction` of the patterns;
+    /// 2. the input and output standardisation are recomputed from the rest;
+    /// 3. each [`Curriculum`] stage but the last runs `epochs_per_stage` epochs of shuffled
+    ///    mini-batches; the last, holding every training pattern, runs up to `epochs`,
+    ///    stopping after `patience` epochs without a new lowest validation loss;
+    /// 4. the network keeps the weights of the lowest validation loss (the final weights
+    ///    without a validation set).
+    ///
+    /// On error the network is unchanged.
+    pub fn train(&mut self, patterns: &[Pattern], config: &TrainConfig) -> Result<TrainReport, TrainError> {
+        config.check()?;
+        self.check_patterns(patterns)?;
+
+        let mut rng = SplitMix64::new(config.seed);
+        let mut shuffled: Vec<usize> = (0..patterns.len()).collect();
+        rng.shuffle(&mut shuffled);
+        let validation_count = (config.validation_fraction as f64 * patterns.len() as f64).round() as usize;
+        let (validation, training) = shuffled.split_at(validation_count);
+        if training.is_empty() {
+            return Err(TrainError::NoTrainingPatterns { patterns: patterns.len() });
+        }
+
+        let mut trained = self.clone();
+        trained.input_standardisation =
+            Standardisation::from_rows(self.input_count(), training.iter().map(|&p| patterns[p].input.as_slice()));
+        trained.output_standardisation =
+            Standardisation::from_rows(self.output_count(), training.iter().map(|&p| patterns[p].target.as_slice()));
+        let data = StandardisedPatterns::new(&trained, patterns);
+
+        let strengths: Vec<f32> = training.iter().map(|&p| patterns[p].strength).collect();
+        let curriculum = Curriculum::new(&strengths, config.curriculum_stages);
+        let last_stage = curriculum.stage_count() - 1;
+
+        let mut state = TrainingState::new(&trained, config, data);
+        let mut order = Vec::with_capacity(training.len());
+        let mut report = TrainReport {
+            stages: Vec::with_capacity(curriculum.stage_count()),
+            training_indices: training.to_vec(),
+            validation_indices: validation.to_vec(),
+            best_validation_loss: None,
+            stopped_early: false,
+        };
+        let mut best_layers = None;
+        let mut epochs_since_best = 0;
+
+        for (stage, members) in curriculum.stages().enumerate() {
+            let is_last = stage == last_stage;
+            let epochs = if is_last { config.epochs } else { config.epochs_per_stage };
+            order.clear();
+            order.extend(members.iter().map(|&m| training[m]));
+            let mut stage_report = StageReport {
+                patterns: order.len(),
+                max_strength: patterns[*order.last().expect("a stage is never empty")].strength,
+                epochs: 0,
+                training_loss: f32::NAN,
+            };
+
+            for epoch in 0..epochs {
+                rng.shuffle(&mut order);
+                stage_report.epochs = epoch + 1;
+                stage_report.training_loss = state.epoch(&mut trained, &order);
+                if !stage_report.training_loss.is_finite() {
+                    return Err(TrainError::Diverged { stage, epoch });
+                }
+                if !is_last || validation.is_empty() {
+                    continue;
+                }
+                let loss = state.mean_loss(&trained, validation);
+                if !loss.is_finite() {
+                    return Err(TrainError::Diverged { stage, epoch });
+                }
+                if report.best_validation_loss.is_none_or(|best| loss < best) {
+                    report.best_validation_loss = Some(loss);
+                    best_layers = Some(trained.layers.clone());
+                    epochs_since_best = 0;
+                } else {
+                    epochs_since_best += 1;
+                    if epochs_since_best >= config.patience {
+                        report.stopped_early = epoch + 1 < epochs;
+                        break;
+                    }
+                }
+            }
+            report.stages.push(stage_report);
+        }
+
+        if let Some(layers) = best_layers {
+            trained.layers = layers;
+        }
+        // The last update is not followed by a loss evaluation; it must not leave NaN behind.
+        let finite = trained.layers.iter().all(|l| l.weights().iter().chain(l.biases()).all(|v| v.is_finite()));
+        if !finite {
+            let last = report.stages.last().expect("a curriculum has a stage");
+            return Err(TrainError::Diverged { stage: last_stage, epoch: last.epochs - 1 });
+        }
+        *self = trained;
+        Ok(report)
+    }
+
+    fn check_patterns(&self, patterns: &[Pattern]) -> Result<(), TrainError> {
+        if patterns.is_empty() {
+            return Err(TrainError::NoPatterns);
+        }
+        for (index, pattern) in patterns.iter().enumerate() {
+            let parts =
+                [("input", &pattern.input, self.input_count()), ("target", &pattern.target, self.output_count())];
+            for (part, values, expected) in parts {
+                if values.len() != expected {
+                    return Err(TrainError::PatternShape { pattern: index, part, expected, found: values.len() });
+                }
+                if !values.iter().all(|v| v.is_finite()) {
+                    return Err(TrainError::NonFinitePattern { pattern: index, part });
+                }
+            }
+            if !pattern.strength.is_finite() {
+                return Err(TrainError::NonFinitePattern { pattern: index, part: "strength" });
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,3 @@
+//! CPU twins of the WGSL kernels in `shaders/`, one file per kernel with the same name.
+
+pub mod settle;

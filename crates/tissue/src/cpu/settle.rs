@@ -1,0 +1,342 @@
+//! CPU twin of `shaders/settle.wgsl`: the same functions in the same order, applied to one
+//! simulation of the batch (the kernel's workgroup). Read the two side by side; the kernel's
+//! comments explain the method. Phases are spread over threads where the kernel spreads
+//! them over invocations.
+
+use crate::gpu::SettleUniforms;
+use crate::layered::{Element, NodeStatic, Spring, Tissue};
+use crate::{Control, StepReport};
+use glam::Vec3;
+use rayon::prelude::*;
+
+const LAYER_FASCIA: u32 = 1;
+const LAYER_SKULL: u32 = 2;
+const CONTACT_TOLERANCE_CM: f32 = 1e-4;
+
+/// One simulation's buffers, laid out as the kernel sees its slice of the batch.
+#[derive(Clone, Debug)]
+pub struct SimulationBuffers {
+    /// The two displacement halves (cm); `control.parity` says which is current.
+    pub displacements_cm: [Vec<[f32; 4]>; 2],
+    /// Displacement per step u (cm).
+    pub steps_cm: Vec<[f32; 4]>,
+    /// Per node: applied force (N), rest target minus rest position (cm), skull normal.
+    pub loads: Vec<[f32; 4]>,
+    /// Per element: volume pressure (N/cm²) and energy (N·cm), from phase one.
+    pub pressures: Vec<[f32; 2]>,
+    /// Per spring: force on end a (N) and extension (cm), from phase one.
+    pub spring_forces: Vec<[f32; 4]>,
+}
+
+struct View<'a> {
+    uniforms: &'a SettleUniforms,
+    springs: &'a [Spring],
+    topology: &'a [u32],
+    elements: &'a [Element],
+    node_static: &'a [NodeStatic],
+    loads: &'a [[f32; 4]],
+    pressures: &'a [[f32; 2]],
+    spring_forces: &'a [[f32; 4]],
+}
+
+fn xyz(v: [f32; 4]) -> Vec3 {
+    Vec3::new(v[0], v[1], v[2])
+}
+
+fn rest_position(node_static: &[NodeStatic], i: usize) -> Vec3 {
+    Vec3::from(node_static[i].rest_position_cm)
+}
+
+fn position(node_static: &[NodeStatic], displacements: &[[f32; 4]], i: usize) -> Vec3 {
+    rest_position(node_static, i) + xyz(displacements[i])
+}
+
+fn spring_tension(s: &Spring, delta_cm: f32) -> f32 {
+    let knee_cm = s.strain_threshold * s.rest_length_cm;
+    let magnitude = delta_cm.abs();
+    let mut tension = s.stiffness_n_per_cm * magnitude;
+    if magnitude > knee_cm {
+        tension = s.stiffness_n_per_cm * knee_cm + s.stiff_stiffness_n_per_cm * (magnitude - knee_cm);
+    }
+    wgsl_sign(delta_cm) * tension
+}
+
+fn spring_tangent_stiffness(s: &Spring, delta_cm: f32) -> f32 {
+    if delta_cm.abs() > s.strain_threshold * s.rest_length_cm {
+        s.stiff_stiffness_n_per_cm
+    } else {
+        s.stiffness_n_per_cm
+    }
+}
+
+fn spring_energy(s: &Spring, delta_cm: f32) -> f32 {
+    let knee_cm = s.strain_threshold * s.rest_length_cm;
+    let magnitude = delta_cm.abs();
+    if magnitude <= knee_cm {
+        return 0.5 * s.stiffness_n_per_cm * magnitude * magnitude;
+    }
+    let beyond = magnitude - knee_cm;
+    0.5 * s.stiffness_n_per_cm * knee_cm * knee_cm
+        + s.stiffness_n_per_cm * knee_cm * beyond
+        + 0.5 * s.stiff_stiffness_n_per_cm * beyond * beyond
+}
+
+/// WGSL's `sign`: 0 at 0.
+fn wgsl_sign(x: f32) -> f32 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+fn spring_force(displacements: &[[f32; 4]], s: &Spring) -> [f32; 4] {
+    let d = Vec3::from(s.rest_vector_cm) + (xyz(displacements[s.b as usize]) - xyz(displacements[s.a as usize]));
+    let length_cm = d.length();
+    let delta_cm = length_cm - s.rest_length_cm;
+    let mut force = Vec3::ZERO;
+    if length_cm > 1e-12 {
+        force = (spring_tension(s, delta_cm) / length_cm) * d;
+    }
+    [force.x, force.y, force.z, delta_cm]
+}
+
+fn tet_volume(p0: Vec3, p1: Vec3, p2: Vec3, p3: Vec3) -> f32 {
+    (p1 - p0).dot((p2 - p0).cross(p3 - p0)) / 6.0
+}
+
+fn tet_volume_gradient(p0: Vec3, p1: Vec3, p2: Vec3, p3: Vec3, k: u32) -> Vec3 {
+    match k {
+        0 => (p3 - p1).cross(p2 - p1) / 6.0,
+        1 => (p2 - p0).cross(p3 - p0) / 6.0,
+        2 => (p3 - p0).cross(p1 - p0) / 6.0,
+        _ => (p1 - p0).cross(p2 - p0) / 6.0,
+    }
+}
+
+fn element_position(node_static: &[NodeStatic], displacements: &[[f32; 4]], e: &Element, corner: u32) -> Vec3 {
+    position(node_static, displacements, e.nodes[corner as usize] as usize)
+}
+
+fn prism_volume(node_static: &[NodeStatic], displacements: &[[f32; 4]], e: &Element) -> f32 {
+    let p = |corner| element_position(node_static, displacements, e, corner);
+    let mut volume = 0.0;
+    for t in 0..3u32 {
+        volume += tet_volume(p(t), p(t + 1), p(t + 2), p(t + 3));
+    }
+    volume
+}
+
+fn element_pressure(node_static: &[NodeStatic], displacements: &[[f32; 4]], e: &Element) -> [f32; 2] {
+    let rest = e.rest_volume_cm3.abs();
+    let excess = prism_volume(node_static, displacements, e) - e.rest_volume_cm3;
+    [e.stiffness_n_per_cm2 * excess / rest, 0.5 * e.stiffness_n_per_cm2 * excess * excess / rest]
+}
+
+fn volume_force(view: &View, displacements: &[[f32; 4]], e_index: usize, corner: u32) -> Vec3 {
+    let e = &view.elements[e_index];
+    let p = |corner| element_position(view.node_static, displacements, e, corner);
+    let mut gradient = Vec3::ZERO;
+    let first = corner.saturating_sub(3);
+    let last = corner.min(2);
+    for t in first..=last {
+        gradient += tet_volume_gradient(p(t), p(t + 1), p(t + 2), p(t + 3), corner - t);
+    }
+    -view.pressures[e_index][0] * gradient
+}
+
+fn skull_height(view: &View, displacements: &[[f32; 4]], i: usize, normal: Vec3) -> f32 {
+    let skull = i + view.uniforms.surface_count as usize;
+    let offset = (rest_position(view.node_static, i) - rest_position(view.node_static, skull))
+        + (xyz(displacements[i]) - xyz(displacements[skull]));
+    offset.dot(normal) - view.uniforms.skull_gap_cm
+}
+
+struct NodeForce {
+    force: Vec3,
+    stiffness: f32,
+    energy: f32,
+}
+
+fn node_force(view: &View, displacements: &[[f32; 4]], i: usize, with_energy: bool) -> NodeForce {
+    let u = view.uniforms;
+    let info = &view.node_static[i];
+    let load_base = i * 3;
+    let applied = xyz(view.loads[load_base]);
+    let target_offset = xyz(view.loads[load_base + 1]);
+    let mut force = Vec3::ZERO;
+    let mut stiffness = info.static_stiffness_n_per_cm;
+    let mut energy = 0.0;
+
+    let spring_begin = view.topology[i];
+    let spring_end = view.topology[i + 1];
+    for l in spring_begin..spring_end {
+        let link = view.topology[(u.spring_links_offset + l) as usize];
+        let s = &view.springs[(link >> 1) as usize];
+        let tension = view.spring_forces[(link >> 1) as usize];
+        if link & 1 == 1 {
+            force -= xyz(tension);
+        } else {
+            force += xyz(tension);
+        }
+        stiffness += spring_tangent_stiffness(s, tension[3]);
+        if with_energy {
+            energy += 0.5 * spring_energy(s, tension[3]);
+        }
+    }
+
+    let element_offsets = u.element_links_offset as usize;
+    let element_begin = view.topology[element_offsets + i];
+    let element_end = view.topology[element_offsets + i + 1];
+    let element_links = u.element_links_offset + u.node_count + 1;
+    for l in element_begin..element_end {
+        let link = view.topology[(element_links + l) as usize];
+        let e_index = (link >> 3) as usize;
+        force += volume_force(view, displacements, e_index, link & 7);
+        if with_energy {
+            energy += view.pressures[e_index][1] / 6.0;
+        }
+    }
+
+    let offset = xyz(displacements[i]) - target_offset;
+    force += applied - info.restoration_n_per_cm * offset;
+    if with_energy {
+        energy += 0.5 * info.restoration_n_per_cm * offset.dot(offset) - applied.dot(xyz(displacements[i]));
+    }
+
+    if info.layer == LAYER_FASCIA {
+        let normal = xyz(view.loads[load_base + 2]);
+        let push = force.dot(normal);
+        if skull_height(view, displacements, i, normal) <= CONTACT_TOLERANCE_CM && push < 0.0 {
+            force -= push * normal;
+        }
+    }
+    NodeForce { force, stiffness, energy }
+}
+
+fn step_coefficients(u: &SettleUniforms, info: &NodeStatic, stiffness_n_per_cm: f32) -> (f32, f32) {
+    if u.mode == 1 {
+        return (u.relaxation / stiffness_n_per_cm, u.momentum);
+    }
+    let dt = u.time_step_s;
+    (100.0 * dt * dt / info.mass_kg, 1.0 - u.damping_n_s_per_cm * 100.0 * dt / info.mass_kg)
+}
+
+fn step_node(view: &View, src: &[[f32; 4]], dst: &mut [f32; 4], step: &mut [f32; 4], i: usize) {
+    let info = &view.node_static[i];
+    if info.layer == LAYER_SKULL {
+        *dst = src[i];
+        return;
+    }
+    let nf = node_force(view, src, i, false);
+    let (alpha, beta) = step_coefficients(view.uniforms, info, nf.stiffness);
+    let mut u = beta * xyz(*step) + alpha * nf.force;
+    let mut x = xyz(src[i]) + u;
+    if info.layer == LAYER_FASCIA {
+        let normal = xyz(view.loads[i * 3 + 2]);
+        let height = skull_height(view, src, i, normal) + u.dot(normal);
+        if height < 0.0 {
+            x -= height * normal;
+            u -= u.dot(normal).min(0.0) * normal;
+        }
+    }
+    *dst = [x.x, x.y, x.z, 0.0];
+    *step = [u.x, u.y, u.z, 0.0];
+}
+
+/// Items per parallel task: enough work per task to outweigh the cost of scheduling it.
+const ITEMS_PER_TASK: usize = 512;
+
+fn phase_one(tissue: &Tissue, displacements: &[[f32; 4]], spring_forces: &mut [[f32; 4]], pressures: &mut [[f32; 2]]) {
+    spring_forces.par_chunks_mut(ITEMS_PER_TASK).zip(tissue.springs.par_chunks(ITEMS_PER_TASK)).for_each(
+        |(out, springs)| {
+            for (out, s) in out.iter_mut().zip(springs) {
+                *out = spring_force(displacements, s);
+            }
+        },
+    );
+    pressures.par_chunks_mut(ITEMS_PER_TASK).zip(tissue.elements.par_chunks(ITEMS_PER_TASK)).for_each(
+        |(out, elements)| {
+            for (pressure, e) in out.iter_mut().zip(elements) {
+                *pressure = element_pressure(&tissue.node_static, displacements, e);
+            }
+        },
+    );
+}
+
+/// Runs one simulation as the kernel's workgroup does: `control.iterations` steps, then the
+/// report on the state reached. Updates `control` as the kernel does.
+pub fn settle(
+    tissue: &Tissue,
+    uniforms: &SettleUniforms,
+    buffers: &mut SimulationBuffers,
+    control: &mut Control,
+) -> StepReport {
+    let node_count = uniforms.node_count as usize;
+    let SimulationBuffers { displacements_cm: [half0, half1], steps_cm, loads, pressures, spring_forces } = buffers;
+    for it in 0..control.iterations {
+        let src_index = (control.parity + it) % 2;
+        let (src, dst) = if src_index == 0 { (&*half0, &mut *half1) } else { (&*half1, &mut *half0) };
+        phase_one(tissue, src, spring_forces, pressures);
+        let view = View {
+            uniforms,
+            springs: &tissue.springs,
+            topology: &tissue.topology,
+            elements: &tissue.elements,
+            node_static: &tissue.node_static,
+            loads,
+            pressures,
+            spring_forces,
+        };
+        dst.par_chunks_mut(ITEMS_PER_TASK).zip(steps_cm.par_chunks_mut(ITEMS_PER_TASK)).enumerate().for_each(
+            |(chunk, (dst, steps))| {
+                for (k, (d, u)) in dst.iter_mut().zip(steps.iter_mut()).enumerate() {
+                    step_node(&view, src, d, u, chunk * ITEMS_PER_TASK + k);
+                }
+            },
+        );
+    }
+    let half = (control.parity + control.iterations) % 2;
+    let displacements = if half == 0 { &*half0 } else { &*half1 };
+    phase_one(tissue, displacements, spring_forces, pressures);
+    let view = View {
+        uniforms,
+        springs: &tissue.springs,
+        topology: &tissue.topology,
+        elements: &tissue.elements,
+        node_static: &tissue.node_static,
+        loads,
+        pressures,
+        spring_forces,
+    };
+
+    let mut report = StepReport { max_residual_n: 0.0, energy_n_cm: 0.0, max_step_cm: 0.0, non_finite: 0 };
+    #[allow(clippy::needless_range_loop)] // i indexes several arrays, as in the kernel
+    for i in 0..node_count {
+        let info = &view.node_static[i];
+        if info.layer == LAYER_SKULL {
+            continue;
+        }
+        let nf = node_force(&view, displacements, i, true);
+        let u = xyz(steps_cm[i]);
+        let residual = nf.force.length();
+        let step = u.length();
+        let mut kinetic_mass = info.mass_kg / (100.0 * uniforms.time_step_s * uniforms.time_step_s);
+        if uniforms.mode == 1 {
+            kinetic_mass = nf.stiffness / uniforms.relaxation;
+        }
+        let e = nf.energy + 0.5 * kinetic_mass * u.dot(u);
+        if !(residual.is_finite() && e.is_finite() && step.is_finite()) {
+            report.non_finite = 1;
+        } else {
+            report.max_residual_n = report.max_residual_n.max(residual);
+            report.max_step_cm = report.max_step_cm.max(step);
+            report.energy_n_cm += e;
+        }
+    }
+    control.parity = half;
+    control.iterations = 0;
+    report
+}

@@ -1,0 +1,57 @@
+//! The muscle face model as an application: where the shipped assets are, the default face,
+//! and the pipelines the binaries run.
+//!
+//! Architecture invariant: this is the only crate (with its binaries) that reads or writes
+//! files; the crates under `crates/` take and return plain data.
+
+use anyhow::Context;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// The folder of shipped assets: `MUSCLE_FACE_ASSETS` if set, else `assets/` of this checkout.
+pub fn assets_dir() -> PathBuf {
+    std::env::var_os("MUSCLE_FACE_ASSETS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("assets"))
+}
+
+/// The default surface mesh: the MediaPipe canonical face.
+pub fn default_mesh_path() -> PathBuf {
+    assets_dir().join("mediapipe-face/canonical_face_model.obj")
+}
+
+/// Reads a text file, naming it in the error.
+pub fn read_text(path: &Path) -> anyhow::Result<String> {
+    std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
+}
+
+/// Loads `assets/tissue.toml`.
+pub fn default_tissue_params() -> anyhow::Result<tissue::TissueParams> {
+    let path = assets_dir().join("tissue.toml");
+    Ok(tissue::TissueParams::from_toml_str(&path.display().to_string(), &read_text(&path)?)?)
+}
+
+/// Builds the tissue of a mesh file with the default parameters.
+pub fn load_tissue(mesh_path: &Path) -> anyhow::Result<Arc<tissue::Tissue>> {
+    let mesh = tissue::SurfaceMesh::load(mesh_path)?;
+    let tissue = tissue::Tissue::build(mesh, default_tissue_params()?)
+        .with_context(|| format!("building the tissue of {}", mesh_path.display()))?;
+    Ok(Arc::new(tissue))
+}
+
+/// The default face's tissue.
+pub fn default_tissue() -> anyhow::Result<Arc<tissue::Tissue>> {
+    load_tissue(&default_mesh_path())
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so a
+/// reader never sees a half-written file and an earlier good file survives a failure.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let folder = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().with_context(|| format!("{} is not a file path", path.display()))?;
+    let temporary = folder.join(format!(".{}.partial", name.to_string_lossy()));
+    std::fs::write(&temporary, bytes).with_context(|| format!("cannot write {}", temporary.display()))?;
+    std::fs::rename(&temporary, path)
+        .with_context(|| format!("cannot rename {} to {}", temporary.display(), path.display()))?;
+    Ok(())
+}

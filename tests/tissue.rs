@@ -1,0 +1,324 @@
+//! The layered tissue and its solver, on the default face (the MediaPipe canonical mesh).
+
+use muscle_face::default_tissue;
+use std::sync::Arc;
+use tissue::{Drive, Layer, SolveError, Solver, SurfaceMesh, Tissue, TissueParams, TissueState};
+
+fn face() -> Arc<Tissue> {
+    default_tissue().expect("the default face builds")
+}
+
+fn cpu(tissue: &Arc<Tissue>) -> Solver {
+    Solver::new(tissue.clone(), gpu::Backend::Cpu)
+}
+
+/// Pulls the fascia under both mouth corners up and outward, as a smile would (N).
+fn smile_pull(tissue: &Tissue, strength_n: f32) -> Drive {
+    let mut drive = Drive::at_rest(tissue);
+    drive.applied_force_n[tissue.fascia(291)] = [strength_n, strength_n, 0.0];
+    drive.applied_force_n[tissue.fascia(61)] = [-strength_n, strength_n, 0.0];
+    drive
+}
+
+fn displacement_cm(tissue: &Tissue, state: &TissueState, node: usize) -> [f32; 3] {
+    let p = state.positions_cm[node];
+    let q = tissue.rest_positions_cm[node];
+    [p[0] - q[0], p[1] - q[1], p[2] - q[2]]
+}
+
+fn max_relative_difference(a: &TissueState, b: &TissueState) -> f32 {
+    a.positions_cm
+        .iter()
+        .zip(&b.positions_cm)
+        .map(|(p, q)| {
+            let difference = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+            let size = (q[0].powi(2) + q[1].powi(2) + q[2].powi(2)).sqrt().max(1.0);
+            difference / size
+        })
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn the_default_face_has_three_nodes_per_vertex_and_two_prisms_per_triangle() {
+    let tissue = face();
+    assert_eq!(tissue.surface_count(), 468);
+    assert_eq!(tissue.node_count(), 3 * 468);
+    assert_eq!(tissue.elements.len(), 2 * tissue.surface.triangles.len());
+    // Vertex numbering is MediaPipe's: vertex 1 is the nose tip, within 2 mm of the
+    // frontmost point, and vertex 10 the top of the forehead.
+    let nose = tissue.surface.positions_cm[1];
+    assert!(tissue.surface.positions_cm.iter().all(|p| p[2] <= nose[2] + 0.2));
+    assert!(tissue.surface.positions_cm.iter().all(|p| p[1] <= tissue.surface.positions_cm[10][1] + 1e-6));
+    // Fascia lies 0.3 cm and skull 0.8 cm under the skin, along the normal.
+    let skin = glam::Vec3::from(tissue.rest_positions_cm[10]);
+    let fascia = glam::Vec3::from(tissue.rest_positions_cm[tissue.fascia(10)]);
+    let skull = glam::Vec3::from(tissue.rest_positions_cm[tissue.skull(10)]);
+    assert!((skin.distance(fascia) - 0.3).abs() < 1e-5);
+    assert!((skin.distance(skull) - 0.8).abs() < 1e-5);
+    assert!(skull.z < skin.z, "the skull is behind the forehead skin");
+}
+
+#[test]
+fn with_no_force_the_tissue_stays_at_rest() {
+    let tissue = face();
+    let mut state = TissueState::at_rest(&tissue);
+    let report = cpu(&tissue).settle(&mut state, &Drive::at_rest(&tissue)).expect("settles");
+    assert_eq!(report.steps, 0, "a tissue at rest is already in equilibrium");
+    assert_eq!(state, TissueState::at_rest(&tissue));
+}
+
+#[test]
+fn a_pull_settles_to_an_equilibrium_whose_residual_is_under_the_tolerance() {
+    let tissue = face();
+    let drive = smile_pull(&tissue, 0.05);
+    let mut state = TissueState::at_rest(&tissue);
+    let mut solver = cpu(&tissue);
+    let report = solver.settle(&mut state, &drive).expect("settles");
+    assert!(report.max_residual_n <= tissue.params.force_tolerance_n);
+    // Independently of the first solve's bookkeeping: a fresh solve from the settled
+    // state, with nothing carried over but the positions, finds it already in equilibrium.
+    let mut again =
+        TissueState { positions_cm: state.positions_cm.clone(), steps_cm: vec![[0.0; 3]; tissue.node_count()] };
+    let check = solver.settle(&mut again, &drive).expect("settles");
+    assert_eq!(check.steps, 0, "residual {} N", check.max_residual_n);
+    // The mouth corner follows the pull: up and outward.
+    let corner = displacement_cm(&tissue, &state, 291);
+    assert!(corner[0] > 0.0 && corner[1] > 0.0, "left corner moved {corner:?}");
+}
+
+#[test]
+fn energy_decreases_during_a_damped_settle() {
+    let tissue = face();
+    let mut state = TissueState::at_rest(&tissue);
+    let report = cpu(&tissue).settle(&mut state, &smile_pull(&tissue, 0.05)).expect("settles");
+    let energies = &report.energy_history_n_cm;
+    assert!(energies.len() >= 3, "{energies:?}");
+    // Non-increasing up to the rounding of an f32 sum over the nodes.
+    for pair in energies.windows(2) {
+        assert!(pair[1] <= pair[0] + 1e-6 * pair[0].abs(), "energy rose: {energies:?}");
+    }
+    assert!(energies.last().unwrap() < &0.0, "the pull did work: {energies:?}");
+}
+
+#[test]
+fn a_warm_start_from_a_nearby_equilibrium_takes_fewer_steps() {
+    let tissue = face();
+    let mut solver = cpu(&tissue);
+    let mut cold = TissueState::at_rest(&tissue);
+    solver.settle(&mut cold, &smile_pull(&tissue, 0.05)).expect("settles");
+    let mut warm = cold.clone();
+    let warm_report = solver.settle(&mut warm, &smile_pull(&tissue, 0.0505)).expect("settles");
+    let mut from_rest = TissueState::at_rest(&tissue);
+    let cold_report = solver.settle(&mut from_rest, &smile_pull(&tissue, 0.0505)).expect("settles");
+    assert!(
+        warm_report.steps < cold_report.steps,
+        "warm {} vs cold {}: {:?} vs {:?}",
+        warm_report.steps,
+        cold_report.steps,
+        warm_report.residual_history_n,
+        cold_report.residual_history_n
+    );
+    assert!(max_relative_difference(&warm, &from_rest) < 1e-4);
+}
+
+#[test]
+fn a_strong_inward_push_does_not_take_fascia_nodes_through_the_skull() {
+    let tissue = face();
+    let mut drive = Drive::at_rest(&tissue);
+    // Push every epidermal node into the head with 0.2 N, 94 N in all.
+    for v in 0..tissue.surface_count() {
+        let n = tissue.normals[v];
+        drive.applied_force_n[tissue.epidermal(v)] = [-0.2 * n[0], -0.2 * n[1], -0.2 * n[2]];
+    }
+    let mut state = TissueState::at_rest(&tissue);
+    cpu(&tissue).settle(&mut state, &drive).expect("settles");
+    let mut deepest_cm = f32::INFINITY;
+    for v in 0..tissue.surface_count() {
+        let fascia = glam::Vec3::from(state.positions_cm[tissue.fascia(v)]);
+        let skull = glam::Vec3::from(state.positions_cm[tissue.skull(v)]);
+        deepest_cm = deepest_cm.min((fascia - skull).dot(glam::Vec3::from(tissue.normals[v])));
+    }
+    assert!(deepest_cm >= -1e-5, "a fascia node went {deepest_cm} cm into the skull");
+    // And the push really reached the skull somewhere.
+    assert!(deepest_cm < 0.05, "the push never reached the skull: closest {deepest_cm} cm");
+}
+
+#[test]
+fn element_volumes_stay_near_rest_under_compression() {
+    let tissue = face();
+    let mut drive = Drive::at_rest(&tissue);
+    // Press the skin of the left cheek inward.
+    let centre = glam::Vec3::from(tissue.surface.positions_cm[425]);
+    for v in 0..tissue.surface_count() {
+        if glam::Vec3::from(tissue.surface.positions_cm[v]).distance(centre) < 2.0 {
+            let n = tissue.normals[v];
+            drive.applied_force_n[tissue.epidermal(v)] = [-0.1 * n[0], -0.1 * n[1], -0.1 * n[2]];
+        }
+    }
+    let mut state = TissueState::at_rest(&tissue);
+    cpu(&tissue).settle(&mut state, &drive).expect("settles");
+    let positions: Vec<[f32; 4]> = state.positions_cm.iter().map(|p| [p[0], p[1], p[2], 0.0]).collect();
+    let pressed = displacement_cm(&tissue, &state, 425);
+    assert!(glam::Vec3::from(pressed).length() > 0.015, "the cheek was pressed in {pressed:?}");
+    let worst = (0..tissue.elements.len())
+        .map(|e| (tissue.element_volume_cm3(e, &positions) / tissue.elements[e].rest_volume_cm3 - 1.0).abs())
+        .fold(0.0, f32::max);
+    let worst_e = (0..tissue.elements.len())
+        .max_by(|&a, &b| {
+            ((tissue.element_volume_cm3(a, &positions) / tissue.elements[a].rest_volume_cm3 - 1.0).abs())
+                .total_cmp(&(tissue.element_volume_cm3(b, &positions) / tissue.elements[b].rest_volume_cm3 - 1.0).abs())
+        })
+        .unwrap();
+    eprintln!("largest element volume change: {:.2} % at element {worst_e}", worst * 100.0);
+    assert!(worst < 0.15, "an element's volume changed by {:.1} %", worst * 100.0);
+}
+
+#[test]
+fn a_batch_of_simulations_equals_the_same_simulations_run_one_by_one() {
+    let tissue = face();
+    let mut solver = cpu(&tissue);
+    let drives: Vec<Drive> = [0.01, 0.03, 0.05, 0.08].iter().map(|&s| smile_pull(&tissue, s)).collect();
+    let mut batch = vec![TissueState::at_rest(&tissue); drives.len()];
+    let batch_reports = solver.settle_batch(&mut batch, &drives).expect("settles");
+    for (k, drive) in drives.iter().enumerate() {
+        let mut single = TissueState::at_rest(&tissue);
+        let report = solver.settle(&mut single, drive).expect("settles");
+        assert_eq!(single, batch[k], "simulation {k}");
+        assert_eq!(report, batch_reports[k]);
+    }
+}
+
+#[test]
+fn results_are_deterministic_from_run_to_run() {
+    let tissue = face();
+    let drive = smile_pull(&tissue, 0.05);
+    let run = || {
+        let mut state = TissueState::at_rest(&tissue);
+        cpu(&tissue).settle(&mut state, &drive).expect("settles");
+        state
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn gpu_and_cpu_backends_settle_to_the_same_positions() {
+    let Some(context) = gpu::GpuContext::for_tests() else {
+        return;
+    };
+    let tissue = face();
+    let drives: Vec<Drive> = [0.02, 0.05, 0.08].iter().map(|&s| smile_pull(&tissue, s)).collect();
+    let mut on_cpu = vec![TissueState::at_rest(&tissue); drives.len()];
+    let mut on_gpu = on_cpu.clone();
+    let cpu_reports = cpu(&tissue).settle_batch(&mut on_cpu, &drives).expect("cpu settles");
+    let mut gpu_solver = Solver::new(tissue.clone(), gpu::Backend::Gpu(context));
+    let gpu_reports = gpu_solver.settle_batch(&mut on_gpu, &drives).expect("gpu settles");
+    for k in 0..drives.len() {
+        let relative = max_relative_difference(&on_gpu[k], &on_cpu[k]);
+        assert!(relative <= 1e-4, "simulation {k}: relative difference {relative:e}");
+        // Displacements, not only positions, agree: within 1 % of the largest one.
+        let largest = (0..tissue.node_count())
+            .map(|i| glam::Vec3::from(displacement_cm(&tissue, &on_cpu[k], i)).length())
+            .fold(0.0, f32::max);
+        let worst = (0..tissue.node_count())
+            .map(|i| {
+                glam::Vec3::from(displacement_cm(&tissue, &on_cpu[k], i))
+                    .distance(glam::Vec3::from(displacement_cm(&tissue, &on_gpu[k], i)))
+            })
+            .fold(0.0, f32::max);
+        assert!(worst <= 0.01 * largest, "simulation {k}: displacements differ by {worst} cm of {largest} cm");
+        let steps_apart = cpu_reports[k].steps.abs_diff(gpu_reports[k].steps);
+        assert!(
+            steps_apart <= tissue.params.check_interval_steps,
+            "steps {} vs {}",
+            cpu_reports[k].steps,
+            gpu_reports[k].steps
+        );
+    }
+}
+
+#[test]
+fn the_gpu_backend_is_deterministic_and_its_batch_equals_single_runs() {
+    let Some(context) = gpu::GpuContext::for_tests() else {
+        return;
+    };
+    let tissue = face();
+    let mut solver = Solver::new(tissue.clone(), gpu::Backend::Gpu(context));
+    let drives: Vec<Drive> = [0.02, 0.06].iter().map(|&s| smile_pull(&tissue, s)).collect();
+    let mut batch = vec![TissueState::at_rest(&tissue); 2];
+    solver.settle_batch(&mut batch, &drives).expect("settles");
+    let mut single = TissueState::at_rest(&tissue);
+    solver.settle(&mut single, &drives[1]).expect("settles");
+    assert_eq!(single, batch[1]);
+    let mut again = TissueState::at_rest(&tissue);
+    solver.settle(&mut again, &drives[1]).expect("settles");
+    assert_eq!(single, again);
+}
+
+#[test]
+fn the_dynamics_move_the_tissue_toward_the_settled_equilibrium() {
+    let tissue = face();
+    let drive = smile_pull(&tissue, 0.05);
+    let mut solver = cpu(&tissue);
+    let mut settled = TissueState::at_rest(&tissue);
+    solver.settle(&mut settled, &drive).expect("settles");
+    let mut moving = vec![TissueState::at_rest(&tissue)];
+    solver.advance(&mut moving, std::slice::from_ref(&drive), 2000).expect("integrates");
+    let target = displacement_cm(&tissue, &settled, 291);
+    let reached = displacement_cm(&tissue, &moving[0], 291);
+    let error = glam::Vec3::from(target).distance(glam::Vec3::from(reached));
+    assert!(
+        error < 0.2 * glam::Vec3::from(target).length(),
+        "after 0.4 s the corner is at {reached:?}, equilibrium {target:?}"
+    );
+}
+
+#[test]
+fn a_diverging_solve_is_an_error_and_leaves_the_state_untouched() {
+    let tissue = face();
+    let mut drive = Drive::at_rest(&tissue);
+    drive.applied_force_n[tissue.epidermal(1)] = [0.0, 0.0, 3.0e37];
+    let mut state = TissueState::at_rest(&tissue);
+    let error = cpu(&tissue).settle(&mut state, &drive).expect_err("cannot settle");
+    assert!(matches!(error, SolveError::Unstable { simulation: 0, .. }), "{error}");
+    assert_eq!(state, TissueState::at_rest(&tissue));
+}
+
+#[test]
+fn a_non_finite_drive_is_rejected_before_solving() {
+    let tissue = face();
+    let mut drive = Drive::at_rest(&tissue);
+    drive.applied_force_n[5][1] = f32::NAN;
+    let mut states = vec![TissueState::at_rest(&tissue); 2];
+    let error = cpu(&tissue).settle_batch(&mut states, &[Drive::at_rest(&tissue), drive]).expect_err("rejected");
+    assert!(matches!(error, SolveError::NonFiniteInput { simulation: 1 }), "{error}");
+}
+
+#[test]
+fn parameters_that_would_make_the_dynamics_unstable_are_rejected() {
+    let mesh = SurfaceMesh::load(&muscle_face::default_mesh_path()).unwrap();
+    let params = TissueParams { time_step_s: 5e-3, ..TissueParams::default() };
+    let error = Tissue::build(mesh, params).expect_err("unstable");
+    assert!(error.to_string().contains("time_step_s"), "{error}");
+}
+
+#[test]
+fn the_shipped_parameter_file_loads_and_bad_values_name_their_field() {
+    let params = muscle_face::default_tissue_params().expect("assets/tissue.toml loads");
+    assert!(params.force_tolerance_n > 0.0);
+    let error = TissueParams::from_toml_str("bad.toml", "momentum = 1.5").unwrap_err().to_string();
+    assert!(error.contains("bad.toml") && error.contains("momentum"), "{error}");
+    let error = TissueParams::from_toml_str("bad.toml", "stifness = 1").unwrap_err().to_string();
+    assert!(error.contains("bad.toml") && error.contains("stifness"), "{error}");
+}
+
+#[test]
+fn skull_nodes_are_fixed_and_every_free_node_has_springs() {
+    let tissue = face();
+    for i in 0..tissue.node_count() {
+        let links = tissue.topology[i + 1] - tissue.topology[i];
+        match tissue.layer(i) {
+            Layer::Skull => assert_eq!(tissue.node_static[i].restoration_n_per_cm, 0.0),
+            _ => assert!(links >= 3, "node {i} has {links} springs"),
+        }
+    }
+}
