@@ -8,8 +8,8 @@
 // position: spring vectors are formed as rest vector + difference of displacements, so the
 // forces keep their precision in f32 wherever the face sits in space.
 //
-// A step has two phases. Phase one: every spring's force and extension, every element's
-// volume pressure. Phase two, for every node i (Jacobi-style: it reads the previous step's
+// A step has two phases. Phase one: every spring's force and tangent stiffness, every
+// element's volume-preservation forces on its corners. Phase two, for every node i (Jacobi-style: it reads the previous step's
 // half of `state` and writes the other half, so invocations never race and the order in
 // which they run does not matter):
 //   F_i = g_i + q_i + h_i + f_i        (springs, volume preservation, restoration, applied)
@@ -113,10 +113,13 @@ struct Report {
 @group(0) @binding(6) var<storage, read_write> state: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read_write> control: array<Control>;
 @group(0) @binding(8) var<storage, read_write> reports: array<Report>;
-// Per simulation and element: (pressure N/cm^2, energy N cm), from phase one.
-@group(0) @binding(9) var<storage, read_write> pressures: array<vec2<f32>>;
-// Per simulation and spring: (force on end a in N, extension in cm), from phase one.
+// Phase one's results, per simulation: each element's energy (N cm); each spring's force on
+// its end a (N) with its tangent stiffness (N/cm), and its energy (N cm); each element
+// corner's volume-preservation force (N).
+@group(0) @binding(9) var<storage, read_write> element_energies: array<f32>;
 @group(0) @binding(10) var<storage, read_write> spring_forces: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read_write> spring_energies: array<f32>;
+@group(0) @binding(12) var<storage, read_write> element_forces: array<vec4<f32>>;
 
 const WORKGROUP_SIZE: u32 = 256u;
 const LAYER_FASCIA: u32 = 1u;
@@ -172,7 +175,7 @@ fn spring_energy(s: Spring, delta_cm: f32) -> f32 {
         + 0.5 * s.stiff_stiffness_n_per_cm * beyond * beyond;
 }
 
-// Phase one: the spring's force on its end a (N) and its extension (cm).
+// Phase one: the spring's force on its end a (N), tangent stiffness (N/cm) and energy (N cm).
 fn spring_force(half: u32, b: u32, s_index: u32) {
     let s = springs[s_index];
     let rest_vector = vec3<f32>(s.rest_vector_x_cm, s.rest_vector_y_cm, s.rest_vector_z_cm);
@@ -183,7 +186,9 @@ fn spring_force(half: u32, b: u32, s_index: u32) {
     if (length_cm > 1e-12) {
         force = (spring_tension(s, delta_cm) / length_cm) * d;
     }
-    spring_forces[b * uniforms.spring_count + s_index] = vec4<f32>(force, delta_cm);
+    let index = b * uniforms.spring_count + s_index;
+    spring_forces[index] = vec4<f32>(force, spring_tangent_stiffness(s, delta_cm));
+    spring_energies[index] = spring_energy(s, delta_cm);
 }
 
 fn element_node(e: Element, corner: u32) -> u32 {
@@ -212,43 +217,33 @@ fn tet_volume_gradient(p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>, p3: vec3<f32
     }
 }
 
-fn element_position(half: u32, b: u32, e: Element, corner: u32) -> vec3<f32> {
-    return position(half, b, element_node(e, corner));
-}
-
-// The prism (outer triangle 0,1,2 over inner triangle 3,4,5) as three tetrahedra
-// (t, t+1, t+2, t+3) for t = 0, 1, 2.
-fn prism_volume(half: u32, b: u32, e: Element) -> f32 {
+// Phase one: the element's volume V from its three tetrahedra (t, t+1, t+2, t+3), t = 0, 1, 2,
+// of the prism (outer triangle 0,1,2 over inner triangle 3,4,5); its energy
+// k/2 (V - V0)^2 / |V0| (N cm); and the force -k (V - V0) / |V0| dV/dx on each corner (N).
+fn element_force(half: u32, b: u32, e_index: u32) {
+    let e = elements[e_index];
+    var p: array<vec3<f32>, 6>;
+    for (var k = 0u; k < 6u; k++) {
+        p[k] = position(half, b, element_node(e, k));
+    }
     var volume = 0.0;
+    var gradient: array<vec3<f32>, 6>;
+    for (var k = 0u; k < 6u; k++) {
+        gradient[k] = vec3<f32>(0.0);
+    }
     for (var t = 0u; t < 3u; t++) {
-        volume += tet_volume(element_position(half, b, e, t), element_position(half, b, e, t + 1u),
-                             element_position(half, b, e, t + 2u), element_position(half, b, e, t + 3u));
+        volume += tet_volume(p[t], p[t + 1u], p[t + 2u], p[t + 3u]);
+        for (var k = 0u; k < 4u; k++) {
+            gradient[t + k] += tet_volume_gradient(p[t], p[t + 1u], p[t + 2u], p[t + 3u], k);
+        }
     }
-    return volume;
-}
-
-// Phase one: the element's volume-preservation pressure k (V - V0) / |V0| (N/cm^2) and
-// energy k/2 (V - V0)^2 / |V0| (N cm).
-fn element_pressure(half: u32, b: u32, e_index: u32) {
-    let e = elements[e_index];
     let rest = abs(e.rest_volume_cm3);
-    let excess = prism_volume(half, b, e) - e.rest_volume_cm3;
-    pressures[b * uniforms.element_count + e_index] =
-        vec2<f32>(e.stiffness_n_per_cm2 * excess / rest, 0.5 * e.stiffness_n_per_cm2 * excess * excess / rest);
-}
-
-// Volume preservation q on one corner: -pressure * dV/dx.
-fn volume_force(half: u32, b: u32, e_index: u32, corner: u32) -> vec3<f32> {
-    let e = elements[e_index];
-    var gradient = vec3<f32>(0.0);
-    let first = select(0u, corner - 3u, corner > 3u);
-    let last = min(corner, 2u);
-    for (var t = first; t <= last; t++) {
-        gradient += tet_volume_gradient(element_position(half, b, e, t), element_position(half, b, e, t + 1u),
-                                        element_position(half, b, e, t + 2u), element_position(half, b, e, t + 3u),
-                                        corner - t);
+    let excess = volume - e.rest_volume_cm3;
+    let pressure = e.stiffness_n_per_cm2 * excess / rest;
+    element_energies[b * uniforms.element_count + e_index] = 0.5 * e.stiffness_n_per_cm2 * excess * excess / rest;
+    for (var k = 0u; k < 6u; k++) {
+        element_forces[(b * uniforms.element_count + e_index) * 6u + k] = vec4<f32>(-pressure * gradient[k], 0.0);
     }
-    return -pressures[b * uniforms.element_count + e_index].x * gradient;
 }
 
 // Height of fascia node i over the skull plane under it (cm), minus the required gap.
@@ -283,28 +278,29 @@ fn node_force(half: u32, b: u32, i: u32, with_energy: bool) -> NodeForce {
     let spring_end = topology[i + 1u];
     for (var l = spring_begin; l < spring_end; l++) {
         let link = topology[uniforms.spring_links_offset + l];
-        let s = springs[link >> 1u];
-        let tension = spring_forces[b * uniforms.spring_count + (link >> 1u)];
+        let index = b * uniforms.spring_count + (link >> 1u);
+        let tension = spring_forces[index];
         if ((link & 1u) == 1u) {
             force -= tension.xyz;
         } else {
             force += tension.xyz;
         }
-        stiffness += spring_tangent_stiffness(s, tension.w);
+        stiffness += tension.w;
         if (with_energy) {
-            energy += 0.5 * spring_energy(s, tension.w);
+            energy += 0.5 * spring_energies[index];
         }
     }
 
-    // q: volume preservation.
+    // q: volume preservation, per element corner from phase one.
     let element_begin = topology[uniforms.element_links_offset + i];
     let element_end = topology[uniforms.element_links_offset + i + 1u];
     let element_links = uniforms.element_links_offset + uniforms.node_count + 1u;
     for (var l = element_begin; l < element_end; l++) {
         let link = topology[element_links + l];
-        force += volume_force(half, b, link >> 3u, link & 7u);
+        let e_index = b * uniforms.element_count + (link >> 3u);
+        force += element_forces[e_index * 6u + (link & 7u)].xyz;
         if (with_energy) {
-            energy += pressures[b * uniforms.element_count + (link >> 3u)].y / 6.0;
+            energy += element_energies[e_index] / 6.0;
         }
     }
 
@@ -371,7 +367,7 @@ fn phase_one(half: u32, b: u32, lane: u32) {
         spring_force(half, b, s);
     }
     for (var e = lane; e < uniforms.element_count; e += WORKGROUP_SIZE) {
-        element_pressure(half, b, e);
+        element_force(half, b, e);
     }
     storageBarrier();
 }

@@ -57,7 +57,7 @@ pub struct GpuSettle {
     batch: Option<BatchBuffers>,
 }
 
-// `pressures` and `spring_forces` are only bound: the kernel's scratch, never read here.
+// The phase-one buffers are only bound: the kernel's scratch, never read here.
 #[allow(dead_code)]
 #[derive(Debug)]
 struct BatchBuffers {
@@ -67,8 +67,10 @@ struct BatchBuffers {
     state: wgpu::Buffer,
     control: wgpu::Buffer,
     reports: wgpu::Buffer,
-    pressures: wgpu::Buffer,
+    element_energies: wgpu::Buffer,
     spring_forces: wgpu::Buffer,
+    spring_energies: wgpu::Buffer,
+    element_forces: wgpu::Buffer,
     reports_readback: wgpu::Buffer,
     state_readback: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
@@ -117,6 +119,8 @@ impl GpuSettle {
                 storage(8, false),
                 storage(9, false),
                 storage(10, false),
+                storage(11, false),
+                storage(12, false),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -180,9 +184,12 @@ impl GpuSettle {
             let control =
                 buffer("control", (batch_size * std::mem::size_of::<Control>()) as u64, U::STORAGE | U::COPY_DST);
             let reports = buffer("reports", report_bytes, U::STORAGE | U::COPY_SRC);
-            let pressures = buffer("pressures", (batch_size * element_count * 8) as u64, U::STORAGE);
-            let spring_forces =
-                buffer("spring_forces", batch_size as u64 * spring_count as u64 * VEC4_BYTES, U::STORAGE);
+            let elements = (batch_size * element_count) as u64;
+            let springs = (batch_size * spring_count) as u64;
+            let element_energies = buffer("element_energies", 4 * elements, U::STORAGE);
+            let spring_forces = buffer("spring_forces", springs * VEC4_BYTES, U::STORAGE);
+            let spring_energies = buffer("spring_energies", 4 * springs, U::STORAGE);
+            let element_forces = buffer("element_forces", 6 * elements * VEC4_BYTES, U::STORAGE);
             let reports_readback = buffer("reports_readback", report_bytes, U::MAP_READ | U::COPY_DST);
             let state_readback = buffer("state_readback", 3 * nodes * VEC4_BYTES, U::MAP_READ | U::COPY_DST);
             fn entry(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
@@ -201,8 +208,10 @@ impl GpuSettle {
                     entry(6, &state),
                     entry(7, &control),
                     entry(8, &reports),
-                    entry(9, &pressures),
+                    entry(9, &element_energies),
                     entry(10, &spring_forces),
+                    entry(11, &spring_energies),
+                    entry(12, &element_forces),
                 ],
             });
             self.batch = Some(BatchBuffers {
@@ -212,8 +221,10 @@ impl GpuSettle {
                 state,
                 control,
                 reports,
-                pressures,
+                element_energies,
                 spring_forces,
+                spring_energies,
+                element_forces,
                 reports_readback,
                 state_readback,
                 bind_group,

@@ -356,6 +356,7 @@ impl Solver {
         let mut histories: Vec<Vec<f32>> = vec![Vec::new(); batch_size];
         let mut residuals: Vec<Vec<f32>> = vec![Vec::new(); batch_size];
         let mut first = true;
+        let threads = if batch_size == 1 { cpu::settle::Threads::Spread } else { cpu::settle::Threads::One };
         while first || done.iter().any(|d| !d) {
             for b in 0..batch_size {
                 controls[b].iterations = if done[b] || first { 0 } else { interval.min(limit - steps[b]) };
@@ -364,7 +365,7 @@ impl Solver {
                 Engine::Cpu => buffers
                     .par_iter_mut()
                     .zip(controls.par_iter_mut())
-                    .map(|(buffer, control)| cpu::settle::settle(&tissue, &uniforms, buffer, control))
+                    .map(|(buffer, control)| cpu::settle::settle(&tissue, &uniforms, buffer, control, threads))
                     .collect::<Vec<_>>(),
                 Engine::Gpu(gpu) => {
                     let reports = gpu.run_chunk(&controls)?;
@@ -469,7 +470,9 @@ fn initial_buffers(tissue: &Tissue, state: &TissueState, drive: &Drive) -> Simul
         displacements_cm: [displacements.clone(), displacements],
         steps_cm: state.steps_cm.iter().map(|p| [p[0], p[1], p[2], 0.0]).collect(),
         loads,
-        pressures: vec![[0.0; 2]; tissue.elements.len()],
+        element_energies: vec![0.0; tissue.elements.len()],
         spring_forces: vec![[0.0; 4]; tissue.springs.len()],
+        spring_energies: vec![0.0; tissue.springs.len()],
+        element_forces: vec![[0.0; 4]; 6 * tissue.elements.len()],
     }
 }

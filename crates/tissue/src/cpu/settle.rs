@@ -22,21 +22,25 @@ pub struct SimulationBuffers {
     pub steps_cm: Vec<[f32; 4]>,
     /// Per node: applied force (N), rest target minus rest position (cm), skull normal.
     pub loads: Vec<[f32; 4]>,
-    /// Per element: volume pressure (N/cm²) and energy (N·cm), from phase one.
-    pub pressures: Vec<[f32; 2]>,
-    /// Per spring: force on end a (N) and extension (cm), from phase one.
+    /// Phase one: each element's energy (N·cm).
+    pub element_energies: Vec<f32>,
+    /// Phase one: each spring's force on end a (N) and tangent stiffness (N/cm).
     pub spring_forces: Vec<[f32; 4]>,
+    /// Phase one: each spring's energy (N·cm).
+    pub spring_energies: Vec<f32>,
+    /// Phase one: each element corner's volume-preservation force (N), six per element.
+    pub element_forces: Vec<[f32; 4]>,
 }
 
 struct View<'a> {
     uniforms: &'a SettleUniforms,
-    springs: &'a [Spring],
     topology: &'a [u32],
-    elements: &'a [Element],
     node_static: &'a [NodeStatic],
     loads: &'a [[f32; 4]],
-    pressures: &'a [[f32; 2]],
+    element_energies: &'a [f32],
     spring_forces: &'a [[f32; 4]],
+    spring_energies: &'a [f32],
+    element_forces: &'a [[f32; 4]],
 }
 
 fn xyz(v: [f32; 4]) -> Vec3 {
@@ -92,7 +96,7 @@ fn wgsl_sign(x: f32) -> f32 {
     }
 }
 
-fn spring_force(displacements: &[[f32; 4]], s: &Spring) -> [f32; 4] {
+fn spring_force(displacements: &[[f32; 4]], s: &Spring) -> ([f32; 4], f32) {
     let d = Vec3::from(s.rest_vector_cm) + (xyz(displacements[s.b as usize]) - xyz(displacements[s.a as usize]));
     let length_cm = d.length();
     let delta_cm = length_cm - s.rest_length_cm;
@@ -100,7 +104,7 @@ fn spring_force(displacements: &[[f32; 4]], s: &Spring) -> [f32; 4] {
     if length_cm > 1e-12 {
         force = (spring_tension(s, delta_cm) / length_cm) * d;
     }
-    [force.x, force.y, force.z, delta_cm]
+    ([force.x, force.y, force.z, spring_tangent_stiffness(s, delta_cm)], spring_energy(s, delta_cm))
 }
 
 fn tet_volume(p0: Vec3, p1: Vec3, p2: Vec3, p3: Vec3) -> f32 {
@@ -116,35 +120,24 @@ fn tet_volume_gradient(p0: Vec3, p1: Vec3, p2: Vec3, p3: Vec3, k: u32) -> Vec3 {
     }
 }
 
-fn element_position(node_static: &[NodeStatic], displacements: &[[f32; 4]], e: &Element, corner: u32) -> Vec3 {
-    position(node_static, displacements, e.nodes[corner as usize] as usize)
-}
-
-fn prism_volume(node_static: &[NodeStatic], displacements: &[[f32; 4]], e: &Element) -> f32 {
-    let p = |corner| element_position(node_static, displacements, e, corner);
+fn element_force(node_static: &[NodeStatic], displacements: &[[f32; 4]], e: &Element, forces: &mut [[f32; 4]]) -> f32 {
+    let p = e.nodes.map(|i| position(node_static, displacements, i as usize));
     let mut volume = 0.0;
-    for t in 0..3u32 {
-        volume += tet_volume(p(t), p(t + 1), p(t + 2), p(t + 3));
+    let mut gradient = [Vec3::ZERO; 6];
+    for t in 0..3 {
+        volume += tet_volume(p[t], p[t + 1], p[t + 2], p[t + 3]);
+        for k in 0..4 {
+            gradient[t + k] += tet_volume_gradient(p[t], p[t + 1], p[t + 2], p[t + 3], k as u32);
+        }
     }
-    volume
-}
-
-fn element_pressure(node_static: &[NodeStatic], displacements: &[[f32; 4]], e: &Element) -> [f32; 2] {
     let rest = e.rest_volume_cm3.abs();
-    let excess = prism_volume(node_static, displacements, e) - e.rest_volume_cm3;
-    [e.stiffness_n_per_cm2 * excess / rest, 0.5 * e.stiffness_n_per_cm2 * excess * excess / rest]
-}
-
-fn volume_force(view: &View, displacements: &[[f32; 4]], e_index: usize, corner: u32) -> Vec3 {
-    let e = &view.elements[e_index];
-    let p = |corner| element_position(view.node_static, displacements, e, corner);
-    let mut gradient = Vec3::ZERO;
-    let first = corner.saturating_sub(3);
-    let last = corner.min(2);
-    for t in first..=last {
-        gradient += tet_volume_gradient(p(t), p(t + 1), p(t + 2), p(t + 3), corner - t);
+    let excess = volume - e.rest_volume_cm3;
+    let pressure = e.stiffness_n_per_cm2 * excess / rest;
+    for (out, g) in forces.iter_mut().zip(gradient) {
+        let f = -pressure * g;
+        *out = [f.x, f.y, f.z, 0.0];
     }
-    -view.pressures[e_index][0] * gradient
+    0.5 * e.stiffness_n_per_cm2 * excess * excess / rest
 }
 
 fn skull_height(view: &View, displacements: &[[f32; 4]], i: usize, normal: Vec3) -> f32 {
@@ -174,16 +167,16 @@ fn node_force(view: &View, displacements: &[[f32; 4]], i: usize, with_energy: bo
     let spring_end = view.topology[i + 1];
     for l in spring_begin..spring_end {
         let link = view.topology[(u.spring_links_offset + l) as usize];
-        let s = &view.springs[(link >> 1) as usize];
-        let tension = view.spring_forces[(link >> 1) as usize];
+        let index = (link >> 1) as usize;
+        let tension = view.spring_forces[index];
         if link & 1 == 1 {
             force -= xyz(tension);
         } else {
             force += xyz(tension);
         }
-        stiffness += spring_tangent_stiffness(s, tension[3]);
+        stiffness += tension[3];
         if with_energy {
-            energy += 0.5 * spring_energy(s, tension[3]);
+            energy += 0.5 * view.spring_energies[index];
         }
     }
 
@@ -194,9 +187,9 @@ fn node_force(view: &View, displacements: &[[f32; 4]], i: usize, with_energy: bo
     for l in element_begin..element_end {
         let link = view.topology[(element_links + l) as usize];
         let e_index = (link >> 3) as usize;
-        force += volume_force(view, displacements, e_index, link & 7);
+        force += xyz(view.element_forces[e_index * 6 + (link & 7) as usize]);
         if with_energy {
-            energy += view.pressures[e_index][1] / 6.0;
+            energy += view.element_energies[e_index] / 6.0;
         }
     }
 
@@ -249,21 +242,75 @@ fn step_node(view: &View, src: &[[f32; 4]], dst: &mut [f32; 4], step: &mut [f32;
 /// Items per parallel task: enough work per task to outweigh the cost of scheduling it.
 const ITEMS_PER_TASK: usize = 512;
 
-fn phase_one(tissue: &Tissue, displacements: &[[f32; 4]], spring_forces: &mut [[f32; 4]], pressures: &mut [[f32; 2]]) {
-    spring_forces.par_chunks_mut(ITEMS_PER_TASK).zip(tissue.springs.par_chunks(ITEMS_PER_TASK)).for_each(
-        |(out, springs)| {
-            for (out, s) in out.iter_mut().zip(springs) {
-                *out = spring_force(displacements, s);
-            }
-        },
-    );
-    pressures.par_chunks_mut(ITEMS_PER_TASK).zip(tissue.elements.par_chunks(ITEMS_PER_TASK)).for_each(
-        |(out, elements)| {
-            for (pressure, e) in out.iter_mut().zip(elements) {
-                *pressure = element_pressure(&tissue.node_static, displacements, e);
-            }
-        },
-    );
+struct PhaseOne<'a> {
+    spring_forces: &'a mut [[f32; 4]],
+    spring_energies: &'a mut [f32],
+    element_forces: &'a mut [[f32; 4]],
+    element_energies: &'a mut [f32],
+}
+
+fn springs_into(displacements: &[[f32; 4]], springs: &[Spring], forces: &mut [[f32; 4]], energies: &mut [f32]) {
+    for ((force, energy), s) in forces.iter_mut().zip(energies.iter_mut()).zip(springs) {
+        (*force, *energy) = spring_force(displacements, s);
+    }
+}
+
+fn elements_into(
+    node_static: &[NodeStatic],
+    displacements: &[[f32; 4]],
+    elements: &[Element],
+    forces: &mut [[f32; 4]],
+    energies: &mut [f32],
+) {
+    for ((forces, energy), e) in forces.chunks_exact_mut(6).zip(energies.iter_mut()).zip(elements) {
+        *energy = element_force(node_static, displacements, e, forces);
+    }
+}
+
+fn phase_one(tissue: &Tissue, displacements: &[[f32; 4]], out: PhaseOne, threads: Threads) {
+    let n = ITEMS_PER_TASK;
+    match threads {
+        Threads::Spread => {
+            out.spring_forces
+                .par_chunks_mut(n)
+                .zip(out.spring_energies.par_chunks_mut(n))
+                .zip(tissue.springs.par_chunks(n))
+                .for_each(|((forces, energies), springs)| springs_into(displacements, springs, forces, energies));
+            out.element_forces
+                .par_chunks_mut(6 * n)
+                .zip(out.element_energies.par_chunks_mut(n))
+                .zip(tissue.elements.par_chunks(n))
+                .for_each(|((forces, energies), elements)| {
+                    elements_into(&tissue.node_static, displacements, elements, forces, energies)
+                });
+        }
+        Threads::One => {
+            springs_into(displacements, &tissue.springs, out.spring_forces, out.spring_energies);
+            elements_into(
+                &tissue.node_static,
+                displacements,
+                &tissue.elements,
+                out.element_forces,
+                out.element_energies,
+            );
+        }
+    }
+}
+
+fn nodes_into(view: &View, src: &[[f32; 4]], first: usize, dst: &mut [[f32; 4]], steps: &mut [[f32; 4]]) {
+    for (k, (d, u)) in dst.iter_mut().zip(steps.iter_mut()).enumerate() {
+        step_node(view, src, d, u, first + k);
+    }
+}
+
+/// Whether one simulation spreads its phases over the thread pool (a lone simulation) or
+/// runs on the calling thread (a batch already keeps every thread busy).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Threads {
+    /// Spread each phase over the pool.
+    Spread,
+    /// Stay on the calling thread.
+    One,
 }
 
 /// Runs one simulation as the kernel's workgroup does: `control.iterations` steps, then the
@@ -273,43 +320,58 @@ pub fn settle(
     uniforms: &SettleUniforms,
     buffers: &mut SimulationBuffers,
     control: &mut Control,
+    threads: Threads,
 ) -> StepReport {
     let node_count = uniforms.node_count as usize;
-    let SimulationBuffers { displacements_cm: [half0, half1], steps_cm, loads, pressures, spring_forces } = buffers;
+    let SimulationBuffers {
+        displacements_cm: [half0, half1],
+        steps_cm,
+        loads,
+        element_energies,
+        spring_forces,
+        spring_energies,
+        element_forces,
+    } = buffers;
     for it in 0..control.iterations {
         let src_index = (control.parity + it) % 2;
         let (src, dst) = if src_index == 0 { (&*half0, &mut *half1) } else { (&*half1, &mut *half0) };
-        phase_one(tissue, src, spring_forces, pressures);
+        phase_one(tissue, src, PhaseOne { spring_forces, spring_energies, element_forces, element_energies }, threads);
         let view = View {
             uniforms,
-            springs: &tissue.springs,
             topology: &tissue.topology,
-            elements: &tissue.elements,
             node_static: &tissue.node_static,
             loads,
-            pressures,
+            element_energies,
             spring_forces,
+            spring_energies,
+            element_forces,
         };
-        dst.par_chunks_mut(ITEMS_PER_TASK).zip(steps_cm.par_chunks_mut(ITEMS_PER_TASK)).enumerate().for_each(
-            |(chunk, (dst, steps))| {
-                for (k, (d, u)) in dst.iter_mut().zip(steps.iter_mut()).enumerate() {
-                    step_node(&view, src, d, u, chunk * ITEMS_PER_TASK + k);
-                }
-            },
-        );
+        match threads {
+            Threads::Spread => dst
+                .par_chunks_mut(ITEMS_PER_TASK)
+                .zip(steps_cm.par_chunks_mut(ITEMS_PER_TASK))
+                .enumerate()
+                .for_each(|(chunk, (dst, steps))| nodes_into(&view, src, chunk * ITEMS_PER_TASK, dst, steps)),
+            Threads::One => nodes_into(&view, src, 0, dst, steps_cm),
+        }
     }
     let half = (control.parity + control.iterations) % 2;
     let displacements = if half == 0 { &*half0 } else { &*half1 };
-    phase_one(tissue, displacements, spring_forces, pressures);
+    phase_one(
+        tissue,
+        displacements,
+        PhaseOne { spring_forces, spring_energies, element_forces, element_energies },
+        threads,
+    );
     let view = View {
         uniforms,
-        springs: &tissue.springs,
         topology: &tissue.topology,
-        elements: &tissue.elements,
         node_static: &tissue.node_static,
         loads,
-        pressures,
+        element_energies,
         spring_forces,
+        spring_energies,
+        element_forces,
     };
 
     let mut report = StepReport { max_residual_n: 0.0, energy_n_cm: 0.0, max_step_cm: 0.0, non_finite: 0 };
