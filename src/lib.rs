@@ -55,3 +55,58 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
         .with_context(|| format!("cannot rename {} to {}", temporary.display(), path.display()))?;
     Ok(())
 }
+
+pub mod networks;
+pub mod normalise;
+pub mod patterns;
+
+/// The default face: the canonical mesh with `assets/tissue.toml` and `assets/muscles.toml`.
+pub fn default_face() -> anyhow::Result<face::Face> {
+    let mesh = tissue::SurfaceMesh::load(&default_mesh_path())?;
+    let layout_path = assets_dir().join("muscles.toml");
+    let layout = read_text(&layout_path)?;
+    Ok(face::Face::build(mesh, default_tissue_params()?, &layout_path.display().to_string(), &layout)?)
+}
+
+/// `assets/presets.toml` for `face`.
+pub fn default_presets(face: &face::Face) -> anyhow::Result<face::Presets> {
+    let path = assets_dir().join("presets.toml");
+    Ok(face::Presets::from_toml_str(&path.display().to_string(), &read_text(&path)?, &face.layout)?)
+}
+
+/// `assets/feature_points.toml` for `face`.
+pub fn default_feature_points(face: &face::Face) -> anyhow::Result<face::FeaturePoints> {
+    let path = assets_dir().join("feature_points.toml");
+    Ok(face::FeaturePoints::from_toml_str(
+        &path.display().to_string(),
+        &read_text(&path)?,
+        face.tissue.surface_count(),
+    )?)
+}
+
+/// `assets/camera/default.toml`.
+pub fn default_camera() -> anyhow::Result<render::Camera> {
+    let path = assets_dir().join("camera/default.toml");
+    Ok(render::Camera::from_toml_str(&read_text(&path)?, &path.display().to_string())?)
+}
+
+/// Where the trained network of a region lives.
+pub fn network_path(region: face::Region) -> PathBuf {
+    assets_dir().join("networks").join(format!("{}.json", region.name()))
+}
+
+/// The three shipped networks, wired to `face` and `features`.
+pub fn load_estimator(face: &face::Face, features: &face::FeaturePoints) -> anyhow::Result<networks::Estimator> {
+    let mut list = Vec::new();
+    for region in face::Region::ALL {
+        let path = network_path(region);
+        let network = mlp::Network::from_json_str(&read_text(&path)?)
+            .with_context(|| format!("{}: not a network file", path.display()))?;
+        list.push(networks::RegionNetwork::wire(face, features, region, network, &path.display().to_string())?);
+    }
+    Ok(networks::Estimator { networks: list })
+}
+pub mod estimate;
+pub mod fitting;
+pub mod frames;
+pub mod tracks;

@@ -1,1 +1,480 @@
-fn main() {}
+//! Estimates muscle contractions from a face sequence and regenerates the face from them.
+//!
+//! Inputs (one of):
+//! * a folder (its PNG/JPEG files in natural name order) or a glob of frames with coloured
+//!   markers stuck on the feature points (`cargo run --release --bin render -- --placement-chart`
+//!   shows where);
+//! * `--tracks FILE`: 2D tracks, CSV `frame,index,x,y` (px, origin top-left, y down; index =
+//!   mesh vertex = MediaPipe landmark for the default face), e.g. MediaPipe Face Mesh output;
+//! * `--openface FILE`: OpenFace 2.0 CSV (`x_0..x_67`, `y_0..y_67`).
+//!
+//! With no input it runs on the shipped real landmark track.
+//!
+//! Outputs in `--out`: `muscles.csv`, `tracked.csv`, `regenerated.csv`, `report.json`, and for
+//! image input `frames/` (regenerated face textured with the neutral frame, and side by side
+//! with the input). Everything is written to a temporary folder first and renamed into place.
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use glam::Vec2;
+use muscle_face::estimate::{FrameResult, Model, OneEuroParams, Sequence};
+use muscle_face::frames;
+use muscle_face::tracks::{FramePoints, TracksReader, read_openface};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Parser, Debug)]
+#[command(
+    about = "Estimate facial muscle contractions from a face sequence and regenerate the face",
+    long_about = "Estimate facial muscle contractions from a face sequence and regenerate the face.\n\n\
+    Input formats:\n  FRAMES      a folder of PNG/JPEG frames (natural name order; other files ignored) or a glob, with green markers on the feature points\n  \
+    --tracks    CSV with header frame,index,x,y (px, origin top-left, y down; index = mesh vertex = MediaPipe landmark)\n  \
+    --openface  OpenFace 2.0 CSV (x_0..x_67, y_0..y_67)\n\n\
+    Frame 0 (or --neutral N) must show the neutral face. Without any input, the shipped real landmark track is used."
+)]
+struct Args {
+    /// A folder or glob of PNG/JPEG frames with markers.
+    frames: Option<String>,
+    /// 2D tracks CSV (`frame,index,x,y`) instead of images.
+    #[arg(long, conflicts_with_all = ["frames", "openface"])]
+    tracks: Option<PathBuf>,
+    /// OpenFace 2.0 CSV instead of images.
+    #[arg(long, conflicts_with_all = ["frames", "tracks"])]
+    openface: Option<PathBuf>,
+    /// Output folder (replaced atomically when the run succeeds).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The frame that shows the neutral face.
+    #[arg(long, default_value_t = 0)]
+    neutral: usize,
+    /// Smooth the muscle curves with a One-Euro filter.
+    #[arg(long)]
+    smooth: bool,
+    /// Frames per second of the input (for the filter's time constants and the report).
+    #[arg(long, default_value_t = 30.0)]
+    fps: f32,
+    /// Image size WIDTHxHEIGHT of the tracks' source video: points outside it are errors.
+    #[arg(long, value_parser = parse_size)]
+    image_size: Option<[u32; 2]>,
+    /// Solver backend: auto, cpu or gpu (overrides MUSCLE_FACE_BACKEND).
+    #[arg(long)]
+    backend: Option<String>,
+    /// Print every frame's row in the table (default: at most 40 rows and the mean).
+    #[arg(long)]
+    all_rows: bool,
+    /// Skip frames that cannot be read instead of stopping (they are listed in the report).
+    #[arg(long)]
+    skip_bad_frames: bool,
+    /// Do not write the regenerated frames (image input only).
+    #[arg(long)]
+    no_frames: bool,
+}
+
+fn parse_size(text: &str) -> Result<[u32; 2], String> {
+    let (w, h) = text.split_once('x').ok_or("expected WIDTHxHEIGHT, e.g. 640x360")?;
+    Ok([w.parse().map_err(|_| "bad width")?, h.parse().map_err(|_| "bad height")?])
+}
+
+fn main() {
+    if let Err(error) = run() {
+        eprintln!("error: {error:#}");
+        std::process::exit(1);
+    }
+}
+
+/// Where a run's files go until it succeeds.
+struct Staging {
+    final_dir: PathBuf,
+    temporary: PathBuf,
+}
+
+impl Staging {
+    fn new(final_dir: &Path) -> Result<Self> {
+        let parent = final_dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("cannot create the output folder's parent {}", parent.display()))?;
+        let name = final_dir.file_name().context("the output folder needs a name")?.to_string_lossy().into_owned();
+        let temporary = parent.join(format!(".{name}.partial-{}", std::process::id()));
+        if temporary.exists() {
+            std::fs::remove_dir_all(&temporary).ok();
+        }
+        std::fs::create_dir_all(&temporary)
+            .with_context(|| format!("cannot write to the output folder {}", parent.display()))?;
+        Ok(Self { final_dir: final_dir.to_path_buf(), temporary })
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.temporary.join(name)
+    }
+
+    /// Moves the finished folder into place; an earlier result is replaced only now.
+    fn commit(self) -> Result<()> {
+        let old = self.final_dir.with_extension(format!("old-{}", std::process::id()));
+        if self.final_dir.exists() {
+            std::fs::rename(&self.final_dir, &old)
+                .with_context(|| format!("cannot replace {}", self.final_dir.display()))?;
+        }
+        std::fs::rename(&self.temporary, &self.final_dir)
+            .with_context(|| format!("cannot create {}", self.final_dir.display()))?;
+        if old.exists() {
+            std::fs::remove_dir_all(&old).ok();
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if self.temporary.exists() {
+            std::fs::remove_dir_all(&self.temporary).ok();
+        }
+    }
+}
+
+/// Frames of coloured markers, tracked from the neutral frame on.
+struct MarkerSource {
+    paths: Vec<PathBuf>,
+    next: usize,
+    size: Option<(u32, u32)>,
+    tracker: Option<markers::Tracker>,
+    skip_bad_frames: bool,
+    skipped: Vec<String>,
+    /// The last frame read, for painting.
+    current: Option<image::RgbImage>,
+    model_feature_px: Vec<(u32, Vec2)>,
+}
+
+impl MarkerSource {
+    fn read(&mut self) -> Result<Option<(usize, image::RgbImage)>> {
+        while self.next < self.paths.len() {
+            let k = self.next;
+            self.next += 1;
+            match frames::read_frame(&self.paths[k], k) {
+                Ok(image) => {
+                    let size = (image.width(), image.height());
+                    if let Some(first) = self.size
+                        && first != size
+                    {
+                        bail!(
+                            "frame {k} ({}): {}×{} px, but the first frame is {}×{} px; all frames must have one size",
+                            self.paths[k].display(),
+                            size.0,
+                            size.1,
+                            first.0,
+                            first.1
+                        );
+                    }
+                    self.size = Some(size);
+                    return Ok(Some((k, image)));
+                }
+                Err(error) if self.skip_bad_frames => {
+                    eprintln!("warning: skipping {error:#}");
+                    self.skipped.push(format!("{error:#}"));
+                }
+                Err(error) => return Err(error.context("use --skip-bad-frames to go on without it")),
+            }
+        }
+        Ok(None)
+    }
+
+    fn next_frame(&mut self) -> Result<Option<FramePoints>> {
+        let Some((k, image)) = self.read()? else { return Ok(None) };
+        let view = markers::RgbView::new(image.width() as usize, image.height() as usize, image.as_raw())?;
+        let tracker = match &mut self.tracker {
+            Some(tracker) => tracker,
+            None => {
+                let mut detector = markers::Detector::new(markers::DetectorParams::default())?;
+                let detections = detector.detect(view);
+                let expected = associate_neutral(&self.model_feature_px, &detections)
+                    .with_context(|| format!("frame {k} ({}), the neutral frame", self.paths[k].display()))?;
+                self.tracker.insert(markers::Tracker::new(markers::TrackerParams::default(), &expected)?)
+            }
+        };
+        let tracked = tracker.track(view);
+        let points_px: BTreeMap<u32, [f32; 2]> =
+            tracker.ids().iter().zip(&tracked.positions_px).filter_map(|(&id, p)| Some((id, (*p)?))).collect();
+        self.current = Some(image);
+        Ok(Some(FramePoints { frame: k, points_px }))
+    }
+}
+
+/// Matches the neutral frame's markers to the feature points: a first guess that maps the
+/// model's feature points onto the markers' centre and spread, an assignment with a wide gate,
+/// an affine fit on the matches, and a final assignment with a tight gate.
+fn associate_neutral(model: &[(u32, Vec2)], detections: &[markers::Detection]) -> Result<Vec<markers::ExpectedMarker>> {
+    let expected_count = model.len();
+    if detections.len() < expected_count {
+        bail!(
+            "too few markers: found {} markers, the placement chart has {expected_count} (see `cargo run --release --bin render -- --placement-chart`)",
+            detections.len()
+        );
+    }
+    let seen: Vec<Vec2> = detections.iter().map(|d| Vec2::from(d.centre_px)).collect();
+    let centre = |p: &[Vec2]| p.iter().copied().sum::<Vec2>() / p.len() as f32;
+    let spread = |p: &[Vec2], c: Vec2| (p.iter().map(|q| q.distance_squared(c)).sum::<f32>() / p.len() as f32).sqrt();
+    let model_points: Vec<Vec2> = model.iter().map(|m| m.1).collect();
+    let (cm, cs) = (centre(&model_points), centre(&seen));
+    let scale = spread(&seen, cs) / spread(&model_points, cm).max(1e-6);
+    let mut guess: Vec<Vec2> = model_points.iter().map(|p| cs + scale * (*p - cm)).collect();
+    for gate_px in [0.25 * spread(&seen, cs), 6.0] {
+        let expected: Vec<markers::ExpectedMarker> = model
+            .iter()
+            .zip(&guess)
+            .map(|(m, g)| markers::ExpectedMarker { id: m.0, position_px: g.to_array() })
+            .collect();
+        let association = markers::associate(&expected, detections, gate_px);
+        let matched: Vec<(Vec2, Vec2)> = model_points
+            .iter()
+            .zip(&association.positions_px)
+            .filter_map(|(m, p)| Some((*m, Vec2::from((*p)?))))
+            .collect();
+        let (from, to): (Vec<Vec2>, Vec<Vec2>) = matched.into_iter().unzip();
+        if gate_px == 6.0 {
+            if association.missing_ids.is_empty() {
+                return Ok(model
+                    .iter()
+                    .zip(&association.positions_px)
+                    .map(|(m, p)| markers::ExpectedMarker { id: m.0, position_px: p.unwrap_or_default() })
+                    .collect());
+            }
+            bail!(
+                "too few markers where the placement chart puts them: {} of {expected_count} matched ({} markers found); missing at vertices {:?}",
+                expected_count - association.missing_ids.len(),
+                detections.len(),
+                association.missing_ids
+            );
+        }
+        let affine = muscle_face::fitting::Affine2::fit(&from, &to).context("the markers do not form a face")?;
+        guess = model_points.iter().map(|p| affine.apply(*p)).collect();
+    }
+    unreachable!("the loop returns on its last gate")
+}
+
+enum Source {
+    Tracks(TracksReader),
+    Frames(std::vec::IntoIter<FramePoints>),
+    Markers(Box<MarkerSource>),
+}
+
+impl Source {
+    fn next(&mut self) -> Result<Option<FramePoints>> {
+        match self {
+            Source::Tracks(reader) => Ok(reader.next_frame()?),
+            Source::Frames(frames) => Ok(frames.next()),
+            Source::Markers(source) => source.next_frame(),
+        }
+    }
+
+    fn image(&self) -> Option<&image::RgbImage> {
+        match self {
+            Source::Markers(source) => source.current.as_ref(),
+            _ => None,
+        }
+    }
+}
+
+fn run() -> Result<()> {
+    let args = Args::parse();
+    let request = match &args.backend {
+        Some(backend) => gpu::BackendRequest::parse(backend)?,
+        None => gpu::BackendRequest::from_env()?,
+    };
+    run_with(args, request)
+}
+
+fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
+    let started = Instant::now();
+    let face = muscle_face::default_face()?;
+    let features = muscle_face::default_feature_points(&face)?;
+    let estimator = muscle_face::load_estimator(&face, &features)?;
+    let camera = muscle_face::default_camera()?;
+    let backend = gpu::Backend::resolve(request, |notice| eprintln!("notice: {notice}"))?;
+    let solver = tissue::Solver::new(face.tissue.clone(), backend);
+    let vertex_count = face.tissue.surface_count();
+
+    let (mut source, input_name, default_out) = if let Some(path) = &args.tracks {
+        (
+            Source::Tracks(TracksReader::open(path, vertex_count, args.image_size)?),
+            path.display().to_string(),
+            stem_out(path),
+        )
+    } else if let Some(path) = &args.openface {
+        (Source::Frames(read_openface(path)?.into_iter()), path.display().to_string(), stem_out(path))
+    } else if let Some(input) = &args.frames {
+        let paths = frames::list_frames(input)?;
+        let model_px = muscle_face::patterns::neutral_projection(&face, &camera);
+        let model_feature_px =
+            features.points.iter().filter_map(|p| Some((p.vertex, model_px[p.vertex as usize]?))).collect();
+        let source = MarkerSource {
+            paths,
+            next: 0,
+            size: None,
+            tracker: None,
+            skip_bad_frames: args.skip_bad_frames,
+            skipped: Vec::new(),
+            current: None,
+            model_feature_px,
+        };
+        let name = Path::new(input.trim_end_matches('/'))
+            .file_name()
+            .map_or("frames".into(), |n| n.to_string_lossy().into_owned());
+        (Source::Markers(Box::new(source)), input.clone(), PathBuf::from("out").join(name))
+    } else {
+        let path = muscle_face::assets_dir().join("samples/real-smile-mediapipe-landmarks.csv");
+        eprintln!("no input given: using the shipped real landmark track {}", path.display());
+        (
+            Source::Tracks(TracksReader::open(&path, vertex_count, Some([640, 360]))?),
+            path.display().to_string(),
+            PathBuf::from("out/real-smile"),
+        )
+    };
+    let out_dir = args.out.clone().unwrap_or(default_out);
+    let staging = Staging::new(&out_dir)?;
+
+    // Frames before the neutral one are read past; the neutral frame starts the sequence.
+    let mut skipped = Vec::new();
+    let neutral = loop {
+        match source.next()? {
+            Some(frame) if frame.frame == args.neutral => break frame,
+            Some(frame) if frame.frame < args.neutral => skipped.push(frame),
+            Some(frame) => {
+                bail!("{input_name}: the neutral frame {} is missing (next frame is {})", args.neutral, frame.frame)
+            }
+            None => bail!("{input_name}: no frame {} (the neutral frame) in the input", args.neutral),
+        }
+    };
+    let smoothing = args.smooth.then(OneEuroParams::default);
+    let model = Model { face: &face, features: &features, estimator: &estimator, camera: &camera };
+    let mut sequence = Sequence::start(model, solver, neutral.frame, &neutral.points_px, smoothing)
+        .with_context(|| format!("{input_name}: fitting the face to the neutral frame"))?;
+
+    let names: Vec<String> = face.layout.muscles.iter().map(|m| m.name.clone()).collect();
+    let mut muscles_csv = std::io::BufWriter::new(std::fs::File::create(staging.path("muscles.csv"))?);
+    writeln!(muscles_csv, "frame,{},jaw", names.join(","))?;
+    let mut tracked_csv = std::io::BufWriter::new(std::fs::File::create(staging.path("tracked.csv"))?);
+    writeln!(tracked_csv, "frame,index,x,y")?;
+    let mut regenerated_csv = std::io::BufWriter::new(std::fs::File::create(staging.path("regenerated.csv"))?);
+    writeln!(regenerated_csv, "frame,index,x,y")?;
+
+    let progress = indicatif::ProgressBar::new_spinner();
+    progress.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {pos} frames {per_sec} {msg}").expect("valid template"),
+    );
+    let mut rows: Vec<(usize, f32, usize, u32)> = Vec::new();
+    let solve_started = Instant::now();
+    let neutral_image = source.image().cloned();
+    let write_frames = neutral_image.is_some() && !args.no_frames;
+    if write_frames {
+        std::fs::create_dir_all(staging.path("frames"))?;
+    }
+    let depth: Vec<f32> = face.tissue.surface.positions_cm.iter().map(|p| p[2]).collect();
+    let texture_px = sequence.neutral_image_px();
+    let mut pending = Some(neutral);
+    let mut previous_frame = None;
+    while let Some(frame) = match pending.take() {
+        Some(f) => Some(f),
+        None => source.next()?,
+    } {
+        if previous_frame.is_some_and(|p| frame.frame <= p) {
+            bail!("{input_name}: frame {} comes after frame {}", frame.frame, previous_frame.unwrap_or(0));
+        }
+        previous_frame = Some(frame.frame);
+        let result: FrameResult = sequence
+            .frame(frame.frame, &frame.points_px, frame.frame as f32 / args.fps)
+            .with_context(|| format!("{input_name}: frame {}", frame.frame))?;
+        write!(muscles_csv, "{}", frame.frame)?;
+        for c in &result.muscles.contractions {
+            write!(muscles_csv, ",{c:.5}")?;
+        }
+        writeln!(muscles_csv, ",{:.5}", result.muscles.jaw)?;
+        muscle_face::tracks::write_rows(&mut tracked_csv, frame.frame, frame.points_px.iter().map(|(&v, &p)| (v, p)))?;
+        muscle_face::tracks::write_rows(
+            &mut regenerated_csv,
+            frame.frame,
+            result.regenerated_px.iter().enumerate().filter_map(|(v, p)| Some((v as u32, p.map(|p| p.to_array())?))),
+        )?;
+        if let (true, Some(texture), Some(input)) = (write_frames, &neutral_image, source.image()) {
+            let mut canvas = texture.clone();
+            frames::paint_face(
+                &mut canvas,
+                texture,
+                &face.tissue.surface.triangles,
+                &depth,
+                &texture_px,
+                &result.regenerated_px,
+            );
+            let mut side = image::RgbImage::new(2 * input.width(), input.height());
+            image::imageops::replace(&mut side, input, 0, 0);
+            image::imageops::replace(&mut side, &canvas, input.width() as i64, 0);
+            std::fs::write(
+                staging.path(&format!("frames/regenerated_{:04}.png", frame.frame)),
+                frames::png_bytes(&canvas)?,
+            )?;
+            std::fs::write(
+                staging.path(&format!("frames/side_by_side_{:04}.png", frame.frame)),
+                frames::png_bytes(&side)?,
+            )?;
+        }
+        rows.push((result.frame, result.feature_error_px, result.feature_points_seen, result.solver_steps));
+        progress.inc(1);
+    }
+    progress.finish_and_clear();
+    let solve_s = solve_started.elapsed().as_secs_f64();
+    muscles_csv.flush()?;
+    tracked_csv.flush()?;
+    regenerated_csv.flush()?;
+
+    let mean_error = rows.iter().map(|r| r.1).sum::<f32>() / rows.len().max(1) as f32;
+    let fit = sequence.fit();
+    let report = serde_json::json!({
+        "input": input_name,
+        "frames": rows.len(),
+        "neutral_frame": args.neutral,
+        "frames_before_neutral_ignored": skipped.len(),
+        "backend": sequence.backend_name(),
+        "neutral_fit": {
+            "points": fit.points,
+            "similarity_residual_px": fit.similarity_residual_px,
+            "affine_residual_px": fit.affine_residual_px,
+        },
+        "mean_feature_point_error_px": mean_error,
+        "per_frame": rows.iter().map(|r| serde_json::json!({"frame": r.0, "feature_point_error_px": r.1, "feature_points_seen": r.2, "solver_steps": r.3})).collect::<Vec<_>>(),
+        "seconds": {"total": started.elapsed().as_secs_f64(), "frames": solve_s},
+        "frames_per_second": rows.len() as f64 / solve_s.max(1e-9),
+        "smoothing": args.smooth,
+        "skipped_frames": match &source { Source::Markers(m) => m.skipped.clone(), _ => Vec::new() },
+    });
+    std::fs::write(staging.path("report.json"), serde_json::to_string_pretty(&report)?)?;
+    staging.commit()?;
+
+    println!("input: {input_name} ({} frames, neutral frame {})", rows.len(), args.neutral);
+    println!(
+        "neutral fit on {} points: residual {:.2} px after pose and scale, {:.2} px after the face's proportions",
+        fit.points, fit.similarity_residual_px, fit.affine_residual_px
+    );
+    println!();
+    println!("| frame | feature-point error (px) | points | solver steps |");
+    println!("|---|---|---|---|");
+    let stride = if args.all_rows { 1 } else { rows.len().div_ceil(40).max(1) };
+    for row in rows.iter().step_by(stride) {
+        println!("| {} | {:.2} | {} | {} |", row.0, row.1, row.2, row.3);
+    }
+    println!("| mean | {mean_error:.2} | | |");
+    println!();
+    println!(
+        "{} frames in {:.2} s ({:.0} frames/s, backend {})",
+        rows.len(),
+        solve_s,
+        rows.len() as f64 / solve_s.max(1e-9),
+        sequence.backend_name()
+    );
+    let frames_note = if write_frames { ", frames/" } else { "" };
+    println!("results in {}/ (muscles.csv, tracked.csv, regenerated.csv, report.json{frames_note})", out_dir.display());
+    Ok(())
+}
+
+fn stem_out(path: &Path) -> PathBuf {
+    PathBuf::from("out").join(path.file_stem().map_or("estimate".into(), |s| s.to_string_lossy().into_owned()))
+}

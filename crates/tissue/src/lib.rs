@@ -128,6 +128,21 @@ pub struct SettleReport {
     pub energy_history_n_cm: Vec<f32>,
     /// Largest net force on a free node at each check (N), first to last.
     pub residual_history_n: Vec<f32>,
+    /// The relaxation the settle converged with (lower than the parameter's after a retry).
+    pub relaxation: f32,
+}
+
+impl SolveError {
+    /// The same error, naming simulation `index` of the caller's batch.
+    fn for_simulation(self, index: usize) -> Self {
+        match self {
+            SolveError::Unstable { steps, reason, .. } => SolveError::Unstable { simulation: index, steps, reason },
+            SolveError::NotConverged { steps, residual_n, tolerance_n, .. } => {
+                SolveError::NotConverged { simulation: index, steps, residual_n, tolerance_n }
+            }
+            other => other,
+        }
+    }
 }
 
 /// A solve that failed. Never returned with positions: the state is left as it was given.
@@ -195,6 +210,9 @@ pub enum SolveError {
 pub const ENERGY_RISE_FRACTION: f32 = 1e-3;
 /// Absolute slack of the energy check (N·cm).
 pub const ENERGY_SLACK_N_CM: f32 = 1e-6;
+/// How often a failed settle is retried with half the relaxation.
+pub const SETTLE_RETRIES: usize = 3;
+
 /// Consecutive rising checks that mean divergence.
 pub const ENERGY_RISING_CHECKS: usize = 4;
 
@@ -266,13 +284,37 @@ impl Solver {
     /// the given states. Convergence: the largest net force on any free node is below
     /// `params.force_tolerance_n`, checked every `params.check_interval_steps` steps. Each
     /// simulation stops at its own check, so a batch gives the same result as single runs.
-    /// On error the states are left untouched.
+    ///
+    /// A simulation that diverges or does not converge is retried from its given state with
+    /// half the relaxation, up to [`SETTLE_RETRIES`] times (large strains make the Jacobi scale
+    /// optimistic); if it still fails, the error names it and every state is left untouched.
     pub fn settle_batch(
         &mut self,
         states: &mut [TissueState],
         drives: &[Drive],
     ) -> Result<Vec<SettleReport>, SolveError> {
-        self.run(states, drives, Mode::Settle, None)
+        let mut work = states.to_vec();
+        let mut relaxation = self.tissue.params.relaxation;
+        let mut outcomes = self.run(&mut work, drives, Mode::Settle, None, relaxation)?;
+        for _ in 0..SETTLE_RETRIES {
+            let failed: Vec<usize> = (0..outcomes.len()).filter(|&b| outcomes[b].is_err()).collect();
+            if failed.is_empty() {
+                break;
+            }
+            relaxation *= 0.5;
+            let mut retry_states: Vec<TissueState> = failed.iter().map(|&b| states[b].clone()).collect();
+            let retry_drives: Vec<Drive> = failed.iter().map(|&b| drives[b].clone()).collect();
+            let retried = self.run(&mut retry_states, &retry_drives, Mode::Settle, None, relaxation)?;
+            for ((&b, outcome), state) in failed.iter().zip(retried).zip(retry_states) {
+                if outcome.is_ok() {
+                    work[b] = state;
+                }
+                outcomes[b] = outcome.map_err(|e| e.for_simulation(b));
+            }
+        }
+        let reports = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
+        states.clone_from_slice(&work);
+        Ok(reports)
     }
 
     /// Integrates the dynamics for `steps` time steps of `params.time_step_s` each.
@@ -282,16 +324,23 @@ impl Solver {
         drives: &[Drive],
         steps: u32,
     ) -> Result<Vec<SettleReport>, SolveError> {
-        self.run(states, drives, Mode::Dynamics, Some(steps))
+        let mut work = states.to_vec();
+        let outcomes = self.run(&mut work, drives, Mode::Dynamics, Some(steps), self.tissue.params.relaxation)?;
+        let reports = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
+        states.clone_from_slice(&work);
+        Ok(reports)
     }
 
+    /// Runs a batch; per simulation its report or why it failed. Failed simulations' states
+    /// are left as given; errors about the inputs or the device fail the whole batch.
     fn run(
         &mut self,
         states: &mut [TissueState],
         drives: &[Drive],
         mode: Mode,
         fixed_steps: Option<u32>,
-    ) -> Result<Vec<SettleReport>, SolveError> {
+        relaxation: f32,
+    ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
         let tissue = self.tissue.clone();
         let params = &tissue.params;
         if states.len() != drives.len() {
@@ -321,7 +370,7 @@ impl Solver {
             mode: mode as u32,
             time_step_s: params.time_step_s,
             damping_n_s_per_cm: params.damping_n_s_per_cm,
-            relaxation: params.relaxation,
+            relaxation,
             momentum: params.momentum,
             skull_gap_cm: params.skull_gap_cm,
             surface_count: tissue.surface_count() as u32,
@@ -355,6 +404,7 @@ impl Solver {
         let mut done = vec![false; batch_size];
         let mut histories: Vec<Vec<f32>> = vec![Vec::new(); batch_size];
         let mut residuals: Vec<Vec<f32>> = vec![Vec::new(); batch_size];
+        let mut failures: Vec<Option<SolveError>> = (0..batch_size).map(|_| None).collect();
         let mut first = true;
         let threads = if batch_size == 1 { cpu::settle::Threads::Spread } else { cpu::settle::Threads::One };
         while first || done.iter().any(|d| !d) {
@@ -384,17 +434,17 @@ impl Solver {
                     steps[b] += interval.min(limit - steps[b]);
                 }
                 let report = reports[b];
-                if report.non_finite != 0 {
-                    return Err(SolveError::Unstable {
-                        simulation: b,
-                        steps: steps[b],
-                        reason: "a position or force became NaN or infinite".into(),
-                    });
-                }
-                if mode == Mode::Settle
-                    && let Some(reason) = energy_diverges(&histories[b], report.energy_n_cm)
-                {
-                    return Err(SolveError::Unstable { simulation: b, steps: steps[b], reason });
+                let diverged = if report.non_finite != 0 {
+                    Some("a position or force became NaN or infinite".to_string())
+                } else if mode == Mode::Settle {
+                    energy_diverges(&histories[b], report.energy_n_cm)
+                } else {
+                    None
+                };
+                if let Some(reason) = diverged {
+                    failures[b] = Some(SolveError::Unstable { simulation: b, steps: steps[b], reason });
+                    done[b] = true;
+                    continue;
                 }
                 histories[b].push(report.energy_n_cm);
                 residuals[b].push(report.max_residual_n);
@@ -405,12 +455,13 @@ impl Solver {
                 if finished {
                     done[b] = true;
                 } else if steps[b] >= limit {
-                    return Err(SolveError::NotConverged {
+                    failures[b] = Some(SolveError::NotConverged {
                         simulation: b,
                         steps: steps[b],
                         residual_n: report.max_residual_n,
                         tolerance_n: params.force_tolerance_n,
                     });
+                    done[b] = true;
                 }
             }
             first = false;
@@ -428,6 +479,9 @@ impl Solver {
             }
         }
         for (b, (state, buffer)) in states.iter_mut().zip(&buffers).enumerate() {
+            if failures[b].is_some() {
+                continue;
+            }
             let half = controls[b].parity as usize;
             let rest = &tissue.rest_positions_cm;
             state.positions_cm = buffer.displacements_cm[half]
@@ -441,11 +495,16 @@ impl Solver {
             .into_iter()
             .zip(steps)
             .zip(residuals)
-            .map(|((energy_history_n_cm, steps), residual_history_n)| SettleReport {
-                steps,
-                max_residual_n: residual_history_n.last().copied().unwrap_or(0.0),
-                energy_history_n_cm,
-                residual_history_n,
+            .zip(failures)
+            .map(|(((energy_history_n_cm, steps), residual_history_n), failure)| match failure {
+                Some(error) => Err(error),
+                None => Ok(SettleReport {
+                    steps,
+                    max_residual_n: residual_history_n.last().copied().unwrap_or(0.0),
+                    energy_history_n_cm,
+                    residual_history_n,
+                    relaxation,
+                }),
             })
             .collect())
     }

@@ -1,0 +1,217 @@
+//! Rebuilds the training patterns by simulating the face, trains the three region networks,
+//! writes them to `assets/networks/`, and prints the closed test of §4-1 beside the paper's
+//! Table 1, and the same test on random muscle vectors that were not trained on.
+//!
+//! `cargo run --release --bin train [-- --patterns paper|rich] [--seed N]`
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use face::{Face, FeaturePoints, MuscleVector, PresetGroup, Region};
+use glam::Vec2;
+use muscle_face::networks::{Estimator, FaceAxes, RegionNetwork, region_names};
+use muscle_face::patterns::{self, Action, PatternSet};
+use render::Camera;
+use std::time::Instant;
+use tissue::Solver;
+
+#[derive(Parser, Debug)]
+#[command(about = "Simulate training patterns, train the region networks, print the closed and open tests")]
+struct Args {
+    /// Which training set (see `PatternSet`).
+    #[arg(long, value_enum, default_value_t = PatternSet::Rich)]
+    patterns: PatternSet,
+    /// Random mixtures per region added by `--patterns rich`.
+    #[arg(long, default_value_t = 300)]
+    mixtures: usize,
+    /// Seed of the network initialisation, the data split and the mixtures.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Random unseen muscle vectors for the open test.
+    #[arg(long, default_value_t = 40)]
+    unseen: usize,
+    /// Do not write the networks (measure only).
+    #[arg(long)]
+    dry_run: bool,
+}
+
+/// The paper's Table 1 (closed test, px).
+const PAPER_TABLE_1: [(&str, f32); 6] =
+    [("anger", 0.05), ("disgust", 0.12), ("fear", 0.03), ("happiness", 0.07), ("sadness", 0.07), ("surprise", 0.04)];
+
+struct Regenerated {
+    feature_error_px: f32,
+    muscle_error: f32,
+}
+
+/// Regenerates each original action from the networks' estimate and measures the mean
+/// feature-point distance (px) and the mean absolute muscle-parameter error.
+struct Trained<'a> {
+    face: &'a Face,
+    camera: &'a Camera,
+    estimator: &'a Estimator,
+    features: &'a FeaturePoints,
+    axes: &'a FaceAxes,
+    neutral_px: &'a [Option<Vec2>],
+}
+
+fn regenerate(
+    trained: &Trained,
+    solver: &mut Solver,
+    originals: &[Action],
+    original_px: &[Vec<Option<Vec2>>],
+) -> Result<Vec<Regenerated>> {
+    let Trained { face, camera, estimator, features, axes, neutral_px } = *trained;
+    let estimates: Vec<Action> = originals
+        .iter()
+        .zip(original_px)
+        .map(|(action, points)| Action {
+            name: action.name.clone(),
+            strength: action.strength,
+            muscles: estimator.estimate(face, axes, |v| {
+                let v = v as usize;
+                points[v].zip(neutral_px[v]).map_or(Vec2::ZERO, |(p, q)| p - q)
+            }),
+        })
+        .collect();
+    let regenerated_px = patterns::simulate(face, solver, camera, &estimates)?;
+    Ok(originals
+        .iter()
+        .zip(&estimates)
+        .zip(original_px.iter().zip(&regenerated_px))
+        .map(|((original, estimate), (seen, made))| {
+            let distances: Vec<f32> = features
+                .points
+                .iter()
+                .filter_map(|p| Some(seen[p.vertex as usize]?.distance(made[p.vertex as usize]?)))
+                .collect();
+            Regenerated {
+                feature_error_px: distances.iter().sum::<f32>() / distances.len().max(1) as f32,
+                muscle_error: muscle_error(&original.muscles, &estimate.muscles),
+            }
+        })
+        .collect())
+}
+
+fn muscle_error(a: &MuscleVector, b: &MuscleVector) -> f32 {
+    let sum: f32 =
+        a.contractions.iter().zip(&b.contractions).map(|(x, y)| (x - y).abs()).sum::<f32>() + (a.jaw - b.jaw).abs();
+    sum / (a.contractions.len() + 1) as f32
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let started = Instant::now();
+    let face = muscle_face::default_face()?;
+    let presets = muscle_face::default_presets(&face)?;
+    let features = muscle_face::default_feature_points(&face)?;
+    let camera = muscle_face::default_camera()?;
+    let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("notice: {notice}"))?;
+    let mut solver = Solver::new(face.tissue.clone(), backend);
+    let neutral_px = patterns::neutral_projection(&face, &camera);
+    let axes = patterns::face_axes(&features, &neutral_px)?;
+
+    // Every region's actions, simulated in one batch.
+    let mut per_region: Vec<(Region, Vec<Action>)> = Region::ALL
+        .iter()
+        .map(|&region| {
+            let mut actions = patterns::paper_actions(&face, &presets, region);
+            if args.patterns == PatternSet::Rich {
+                let seed = args.seed * 1000 + region as u64;
+                actions.extend(patterns::random_vectors(&face, &presets, args.mixtures, seed));
+            }
+            (region, actions)
+        })
+        .collect();
+    let all: Vec<Action> = per_region.iter().flat_map(|(_, a)| a.iter().cloned()).collect();
+    let simulate_started = Instant::now();
+    let projected = patterns::simulate(&face, &mut solver, &camera, &all)?;
+    let simulate_s = simulate_started.elapsed().as_secs_f64();
+
+    let train_started = Instant::now();
+    let mut networks = Vec::new();
+    let mut offset = 0;
+    let mut pattern_counts = Vec::new();
+    for (region, actions) in &mut per_region {
+        let (inputs, outputs) = region_names(&face, &features, *region);
+        let hidden = if *region == Region::Mouth { 60 } else { 20 };
+        let network = mlp::Network::paper(inputs.len(), hidden, outputs.len(), args.seed + *region as u64)?
+            .with_names(inputs, outputs)?;
+        let mut wired = RegionNetwork::wire(&face, &features, *region, network, region.name())?;
+        let patterns =
+            patterns::region_patterns(&wired, &axes, &neutral_px, actions, &projected[offset..offset + actions.len()]);
+        offset += actions.len();
+        pattern_counts.push(patterns.len());
+        let config = mlp::TrainConfig { seed: args.seed, ..Default::default() };
+        wired.network.train(&patterns, &config).with_context(|| format!("training the {} network", region.name()))?;
+        networks.push(wired);
+    }
+    let train_s = train_started.elapsed().as_secs_f64();
+    let estimator = Estimator { networks };
+
+    if !args.dry_run {
+        std::fs::create_dir_all(muscle_face::assets_dir().join("networks"))?;
+        for network in &estimator.networks {
+            let path = muscle_face::network_path(network.region);
+            muscle_face::write_atomically(&path, network.network.to_json_string().as_bytes())?;
+        }
+    }
+
+    // Closed test: the six expressions at full strength, as trained on.
+    let expressions: Vec<Action> = presets
+        .group(PresetGroup::Expression)
+        .map(|p| Action { name: p.name.clone(), strength: 1.0, muscles: p.muscles.clone() })
+        .collect();
+    let expressions_px = patterns::simulate(&face, &mut solver, &camera, &expressions)?;
+    let trained = Trained {
+        face: &face,
+        camera: &camera,
+        estimator: &estimator,
+        features: &features,
+        axes: &axes,
+        neutral_px: &neutral_px,
+    };
+    let closed = regenerate(&trained, &mut solver, &expressions, &expressions_px)?;
+    // Open test: random muscle vectors from a seed the training never used.
+    let unseen = patterns::random_vectors(&face, &presets, args.unseen, 0xC0FFEE + args.seed);
+    let unseen_px = patterns::simulate(&face, &mut solver, &camera, &unseen)?;
+    let open = regenerate(&trained, &mut solver, &unseen, &unseen_px)?;
+
+    println!(
+        "patterns: {:?} set, {} per region (left forehead, right forehead, mouth), {} settles",
+        args.patterns,
+        pattern_counts.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" / "),
+        all.len()
+    );
+    println!("solver: {}", solver.backend_name());
+    println!(
+        "simulating patterns: {simulate_s:.1} s; training three networks: {train_s:.1} s; total so far {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+    println!();
+    println!("Closed test (§4-1): expressions regenerated from the networks' estimate, 640×480, face ≈300 px tall");
+    println!("| expression | feature-point error (px) | paper, Table 1 (px) | muscle-parameter error |");
+    println!("|---|---|---|---|");
+    for (action, result) in expressions.iter().zip(&closed) {
+        let paper =
+            PAPER_TABLE_1.iter().find(|(n, _)| *n == action.name).map_or("—".to_string(), |(_, v)| format!("{v:.2}"));
+        println!("| {} | {:.3} | {} | {:.4} |", action.name, result.feature_error_px, paper, result.muscle_error);
+    }
+    let mean = |r: &[Regenerated]| {
+        (
+            r.iter().map(|x| x.feature_error_px).sum::<f32>() / r.len() as f32,
+            r.iter().map(|x| x.muscle_error).sum::<f32>() / r.len() as f32,
+        )
+    };
+    let (px, mu) = mean(&open);
+    let worst = open.iter().map(|r| r.feature_error_px).fold(0.0, f32::max);
+    println!();
+    println!(
+        "Unseen random muscle vectors ({}): mean feature-point error {px:.3} px (worst {worst:.3} px), mean muscle-parameter error {mu:.4}",
+        open.len()
+    );
+    if !args.dry_run {
+        println!("networks written to {}", muscle_face::assets_dir().join("networks").display());
+    }
+    println!("total {:.1} s", started.elapsed().as_secs_f64());
+    Ok(())
+}

@@ -1,0 +1,326 @@
+//! The main job: 2D points per frame in, muscle curves and a regenerated face out.
+//!
+//! Per frame: remove the head motion (an affine map fitted on points that expressions move
+//! little), take every point's displacement from the neutral frame, normalise it in the §3-5
+//! axes of the neutral frame, run the three region networks, settle the tissue for the
+//! resulting muscle vector (warm-started from the previous frame), project the regenerated
+//! skin through the model camera and the neutral fit, put the head motion back, and measure
+//! the distance to what was seen at the feature points.
+
+use crate::fitting::{Affine2, STABLE_VERTICES, fit_similarity};
+use crate::networks::{Estimator, FaceAxes};
+use crate::normalise::AxesError;
+use crate::patterns;
+use face::{Face, FeaturePoints, MuscleVector};
+use glam::Vec2;
+use render::Camera;
+use std::collections::BTreeMap;
+use tissue::{Drive, SolveError, Solver, TissueState};
+
+/// How the model was fitted to the person on the neutral frame.
+#[derive(Clone, Debug)]
+pub struct NeutralFit {
+    /// Model image (default camera, px) → input image (px): pose, scale and proportions.
+    pub model_to_image: Affine2,
+    /// Per tracked vertex, what the affine fit leaves (px): the person's own shape, added to
+    /// every regenerated frame so the regenerated neutral face is the person's.
+    pub shape_offsets_px: BTreeMap<u32, Vec2>,
+    /// RMS residual of a similarity fit (pose and scale only), px.
+    pub similarity_residual_px: f32,
+    /// RMS residual of the affine fit (pose, scale and face proportions), px.
+    pub affine_residual_px: f32,
+    /// Points used.
+    pub points: usize,
+}
+
+/// Why a sequence cannot be estimated.
+#[derive(Debug, thiserror::Error)]
+pub enum EstimateError {
+    /// The neutral frame lacks points the networks or the normalisation need.
+    #[error(
+        "frame {frame}: {found} of the {needed} feature points the networks need were found ({missing} missing, e.g. vertex {example})"
+    )]
+    TooFewPoints {
+        /// Frame.
+        frame: usize,
+        /// Found.
+        found: usize,
+        /// Needed.
+        needed: usize,
+        /// Missing count.
+        missing: usize,
+        /// One missing vertex.
+        example: u32,
+    },
+    /// The neutral points do not determine a fit.
+    #[error("frame {frame}: the points are degenerate (collinear or coincident); cannot fit the face")]
+    Degenerate {
+        /// Frame.
+        frame: usize,
+    },
+    /// Axes of §3-5.
+    #[error("neutral frame {frame}: {source}")]
+    Axes {
+        /// Frame.
+        frame: usize,
+        /// Cause.
+        source: AxesError,
+    },
+    /// The solver failed.
+    #[error("frame {frame}: {source}")]
+    Solve {
+        /// Frame.
+        frame: usize,
+        /// Cause.
+        source: SolveError,
+    },
+}
+
+/// The per-frame result.
+#[derive(Clone, Debug)]
+pub struct FrameResult {
+    /// Frame number.
+    pub frame: usize,
+    /// The estimated muscle vector.
+    pub muscles: MuscleVector,
+    /// Every vertex of the regenerated face in the input image (px), None when behind the camera.
+    pub regenerated_px: Vec<Option<Vec2>>,
+    /// Mean distance between measured and regenerated feature points (px).
+    pub feature_error_px: f32,
+    /// Feature points measured in this frame.
+    pub feature_points_seen: usize,
+    /// Head pose of this frame relative to the neutral frame (image → neutral image).
+    pub head_to_neutral: Affine2,
+    /// Solver steps taken.
+    pub solver_steps: u32,
+}
+
+/// What estimation runs on: the face, its feature points, the networks and the model camera.
+#[derive(Clone, Copy, Debug)]
+pub struct Model<'a> {
+    /// The face.
+    pub face: &'a Face,
+    /// Its feature points.
+    pub features: &'a FeaturePoints,
+    /// The region networks.
+    pub estimator: &'a Estimator,
+    /// The camera the networks were trained through.
+    pub camera: &'a Camera,
+}
+
+/// Runs the estimation over a sequence, one frame at a time.
+#[derive(Debug)]
+pub struct Sequence<'a> {
+    face: &'a Face,
+    features: &'a FeaturePoints,
+    estimator: &'a Estimator,
+    camera: &'a Camera,
+    solver: Solver,
+    neutral_px: BTreeMap<u32, Vec2>,
+    model_neutral_px: Vec<Option<Vec2>>,
+    axes: FaceAxes,
+    fit: NeutralFit,
+    state: Option<TissueState>,
+    smoother: Option<OneEuro>,
+}
+
+impl<'a> Sequence<'a> {
+    /// Fits the face to the neutral frame's points.
+    pub fn start(
+        model: Model<'a>,
+        solver: Solver,
+        neutral_frame: usize,
+        neutral: &BTreeMap<u32, [f32; 2]>,
+        smoothing: Option<OneEuroParams>,
+    ) -> Result<Self, EstimateError> {
+        let Model { face, features, estimator, camera } = model;
+        let neutral_px: BTreeMap<u32, Vec2> = neutral.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect();
+        let mut needed: Vec<u32> = features.points.iter().map(|p| p.vertex).collect();
+        needed.sort_unstable();
+        needed.dedup();
+        let missing: Vec<u32> = needed.iter().copied().filter(|v| !neutral_px.contains_key(v)).collect();
+        if !missing.is_empty() {
+            return Err(EstimateError::TooFewPoints {
+                frame: neutral_frame,
+                found: needed.len() - missing.len(),
+                needed: needed.len(),
+                missing: missing.len(),
+                example: missing[0],
+            });
+        }
+        let model_neutral_px = patterns::neutral_projection(face, camera);
+        let (from, to): (Vec<Vec2>, Vec<Vec2>) = neutral_px
+            .iter()
+            .filter_map(|(&v, &p)| Some((model_neutral_px.get(v as usize).copied().flatten()?, p)))
+            .unzip();
+        let model_to_image = Affine2::fit(&from, &to).ok_or(EstimateError::Degenerate { frame: neutral_frame })?;
+        let similarity = fit_similarity(&from, &to).ok_or(EstimateError::Degenerate { frame: neutral_frame })?;
+        let shape_offsets_px = neutral_px
+            .iter()
+            .filter_map(|(&v, &p)| {
+                Some((v, p - model_to_image.apply(model_neutral_px.get(v as usize).copied().flatten()?)))
+            })
+            .collect();
+        let fit = NeutralFit {
+            model_to_image,
+            shape_offsets_px,
+            similarity_residual_px: similarity.rms_residual_px(&from, &to),
+            affine_residual_px: model_to_image.rms_residual_px(&from, &to),
+            points: from.len(),
+        };
+        // Reference points of §3-5 that were not measured (markers sit on feature points only)
+        // come from the fitted model.
+        let neutral_vec: Vec<Option<Vec2>> = (0..face.tissue.surface_count() as u32)
+            .map(|v| neutral_px.get(&v).copied().or_else(|| Some(model_to_image.apply(model_neutral_px[v as usize]?))))
+            .collect();
+        let axes = patterns::face_axes(features, &neutral_vec)
+            .map_err(|source| EstimateError::Axes { frame: neutral_frame, source })?;
+        Ok(Self {
+            face,
+            features,
+            estimator,
+            camera,
+            solver,
+            neutral_px,
+            model_neutral_px,
+            axes,
+            fit,
+            state: None,
+            smoother: smoothing.map(OneEuro::new),
+        })
+    }
+
+    /// The neutral fit.
+    pub fn fit(&self) -> &NeutralFit {
+        &self.fit
+    }
+
+    /// Where each vertex lies on the neutral frame (px): measured, or from the fitted model.
+    pub fn neutral_image_px(&self) -> Vec<Option<Vec2>> {
+        self.model_neutral_px
+            .iter()
+            .enumerate()
+            .map(|(v, p)| {
+                let v = v as u32;
+                self.neutral_px.get(&v).copied().or_else(|| Some(self.fit.model_to_image.apply((*p)?)))
+            })
+            .collect()
+    }
+
+    /// The solver's backend.
+    pub fn backend_name(&self) -> String {
+        self.solver.backend_name()
+    }
+
+    /// Estimates one frame.
+    pub fn frame(
+        &mut self,
+        frame: usize,
+        points: &BTreeMap<u32, [f32; 2]>,
+        time_s: f32,
+    ) -> Result<FrameResult, EstimateError> {
+        // Head motion: the frame's stable points onto the neutral frame's.
+        let (from, to): (Vec<Vec2>, Vec<Vec2>) = STABLE_VERTICES
+            .iter()
+            .filter_map(|v| Some((Vec2::from(*points.get(v)?), *self.neutral_px.get(v)?)))
+            .unzip();
+        let head_to_neutral = Affine2::fit_trimmed(&from, &to, 0.2).unwrap_or(Affine2::IDENTITY);
+        let neutral_to_head = head_to_neutral.inverse().unwrap_or(Affine2::IDENTITY);
+        let displacement = |v: u32| match (points.get(&v), self.neutral_px.get(&v)) {
+            (Some(&p), Some(&q)) => head_to_neutral.apply(Vec2::from(p)) - q,
+            _ => Vec2::ZERO,
+        };
+        let mut muscles = self.estimator.estimate(self.face, &self.axes, displacement);
+        if let Some(smoother) = &mut self.smoother {
+            smoother.filter(&mut muscles, time_s);
+        }
+        let drive: Drive = self.face.drive(&muscles);
+        let mut state = match self.state.take() {
+            Some(previous) => previous,
+            None => self.face.start_state(&drive),
+        };
+        let report = self.solver.settle(&mut state, &drive).map_err(|source| EstimateError::Solve { frame, source })?;
+        let regenerated_px: Vec<Option<Vec2>> = state
+            .surface_cm(&self.face.tissue)
+            .iter()
+            .enumerate()
+            .map(|(v, &p)| {
+                let model = Vec2::from(self.camera.project(p)?);
+                let offset = self.fit.shape_offsets_px.get(&(v as u32)).copied().unwrap_or(Vec2::ZERO);
+                Some(neutral_to_head.apply(self.fit.model_to_image.apply(model) + offset))
+            })
+            .collect();
+        self.state = Some(state);
+        let distances: Vec<f32> = self
+            .features
+            .points
+            .iter()
+            .filter_map(|p| Some(Vec2::from(*points.get(&p.vertex)?).distance(regenerated_px[p.vertex as usize]?)))
+            .collect();
+        Ok(FrameResult {
+            frame,
+            muscles,
+            feature_error_px: distances.iter().sum::<f32>() / distances.len().max(1) as f32,
+            feature_points_seen: distances.len(),
+            regenerated_px,
+            head_to_neutral,
+            solver_steps: report.steps,
+        })
+    }
+}
+
+/// Parameters of the One-Euro filter (Casiez, Roussel, Vogel 2012) on muscle curves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OneEuroParams {
+    /// Cut-off frequency at rest (Hz): lower is smoother.
+    pub min_cutoff_hz: f32,
+    /// How fast the cut-off rises with speed (per unit of contraction per second).
+    pub beta: f32,
+    /// Cut-off for the speed estimate (Hz).
+    pub derivative_cutoff_hz: f32,
+}
+
+impl Default for OneEuroParams {
+    fn default() -> Self {
+        Self { min_cutoff_hz: 1.5, beta: 0.5, derivative_cutoff_hz: 1.0 }
+    }
+}
+
+#[derive(Clone, Debug)]
+struct OneEuro {
+    params: OneEuroParams,
+    last: Option<(f32, Vec<f32>, Vec<f32>)>,
+}
+
+impl OneEuro {
+    fn new(params: OneEuroParams) -> Self {
+        Self { params, last: None }
+    }
+
+    fn alpha(cutoff_hz: f32, dt_s: f32) -> f32 {
+        let tau = 1.0 / (2.0 * std::f32::consts::PI * cutoff_hz);
+        1.0 / (1.0 + tau / dt_s)
+    }
+
+    fn filter(&mut self, muscles: &mut MuscleVector, time_s: f32) {
+        let mut values: Vec<f32> = muscles.contractions.clone();
+        values.push(muscles.jaw);
+        let Some((last_time, last_values, last_speeds)) = &self.last else {
+            self.last = Some((time_s, values.clone(), vec![0.0; values.len()]));
+            return;
+        };
+        let dt = (time_s - last_time).max(1e-4);
+        let mut speeds = vec![0.0; values.len()];
+        for i in 0..values.len() {
+            let raw_speed = (values[i] - last_values[i]) / dt;
+            let a_d = Self::alpha(self.params.derivative_cutoff_hz, dt);
+            speeds[i] = last_speeds[i] + a_d * (raw_speed - last_speeds[i]);
+            let cutoff = self.params.min_cutoff_hz + self.params.beta * speeds[i].abs();
+            let a = Self::alpha(cutoff, dt);
+            values[i] = last_values[i] + a * (values[i] - last_values[i]);
+        }
+        muscles.jaw = values[values.len() - 1];
+        muscles.contractions.copy_from_slice(&values[..values.len() - 1]);
+        self.last = Some((time_s, values, speeds));
+    }
+}

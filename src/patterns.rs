@@ -1,0 +1,171 @@
+//! Training patterns from the simulator (§3-4): muscle vectors → batched tissue solves →
+//! feature-point motion through the camera → normalised network inputs.
+
+use crate::networks::{FaceAxes, RegionNetwork, region_input};
+use crate::normalise::{AxesError, RegionAxes};
+use face::{Face, FeaturePoints, MuscleVector, PresetGroup, Presets, Region};
+use glam::Vec2;
+use render::Camera;
+use tissue::{SolveError, Solver};
+
+/// The paper's 11 strength steps: k / 10 for k = 0..=10.
+pub const STEPS: usize = 11;
+
+/// One simulated action at one strength.
+#[derive(Clone, Debug)]
+pub struct Action {
+    /// What it is: a muscle name, a preset name or `jaw`.
+    pub name: String,
+    /// Its strength in [0, 1].
+    pub strength: f32,
+    /// The muscle vector.
+    pub muscles: MuscleVector,
+}
+
+/// Which training set to build.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PatternSet {
+    /// The paper's: each forehead muscle alone and the 6 expressions; the mouth's 13 actions;
+    /// all at 11 steps (143 per region).
+    Paper,
+    /// The paper's plus random mixtures of muscles and of presets at random strengths.
+    Rich,
+}
+
+fn stepped(name: &str, full: &MuscleVector) -> Vec<Action> {
+    (0..STEPS)
+        .map(|k| {
+            let strength = k as f32 / (STEPS - 1) as f32;
+            Action { name: name.to_string(), strength, muscles: full.scaled(strength) }
+        })
+        .collect()
+}
+
+/// The paper's actions for a region, each at 11 steps.
+pub fn paper_actions(face: &Face, presets: &Presets, region: Region) -> Vec<Action> {
+    let mut actions = Vec::new();
+    match region {
+        Region::Mouth => {
+            for preset in presets.group(PresetGroup::Speech) {
+                actions.extend(stepped(&preset.name, &preset.muscles));
+            }
+            let mut jaw = MuscleVector::neutral(&face.layout);
+            jaw.jaw = 1.0;
+            actions.extend(stepped("jaw", &jaw));
+        }
+        _ => {
+            for m in face.layout.region_muscles(region) {
+                actions.extend(stepped(&face.layout.muscles[m].name, &MuscleVector::single(&face.layout, m, 1.0)));
+            }
+        }
+    }
+    for preset in presets.group(PresetGroup::Expression) {
+        actions.extend(stepped(&preset.name, &preset.muscles));
+    }
+    actions
+}
+
+/// A small seeded generator (SplitMix64) so pattern sets are reproducible.
+#[derive(Clone, Debug)]
+pub struct Rng(u64);
+
+impl Rng {
+    /// Seeded.
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f32 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// Random muscle vectors over the whole face: each muscle active with probability
+/// `active_fraction` at a uniform contraction, on top of a random blend of two presets at a
+/// random strength; the jaw random. Both sides move independently.
+pub fn random_vectors(face: &Face, presets: &Presets, count: usize, seed: u64) -> Vec<Action> {
+    let mut rng = Rng::new(seed);
+    let all: Vec<_> = presets.presets.iter().collect();
+    (0..count)
+        .map(|k| {
+            let first = all[(rng.unit() * all.len() as f32) as usize % all.len()];
+            let second = all[(rng.unit() * all.len() as f32) as usize % all.len()];
+            let (a, b) = (rng.unit(), rng.unit() * 0.6);
+            let mut muscles = MuscleVector::neutral(&face.layout);
+            for (i, c) in muscles.contractions.iter_mut().enumerate() {
+                let blend = a * first.muscles.contractions[i] + b * second.muscles.contractions[i];
+                let extra = if rng.unit() < 0.15 { rng.unit() * 0.6 } else { 0.0 };
+                *c = (blend + extra).clamp(0.0, 1.0);
+            }
+            muscles.jaw =
+                (a * first.muscles.jaw + b * second.muscles.jaw + 0.3 * rng.unit() * rng.unit()).clamp(0.0, 1.0);
+            Action {
+                name: format!("random_{k}"),
+                strength: muscles.contractions.iter().copied().fold(muscles.jaw, f32::max),
+                muscles,
+            }
+        })
+        .collect()
+}
+
+/// Every vertex of the rest face projected through the camera (px).
+pub fn neutral_projection(face: &Face, camera: &Camera) -> Vec<Option<Vec2>> {
+    face.tissue.surface.positions_cm.iter().map(|&p| camera.project(p).map(Vec2::from)).collect()
+}
+
+/// The §3-5 axes of a neutral frame.
+pub fn face_axes(features: &FeaturePoints, neutral_px: &[Option<Vec2>]) -> Result<FaceAxes, AxesError> {
+    let at = |v: u32| neutral_px.get(v as usize).copied().flatten();
+    Ok(FaceAxes {
+        forehead: RegionAxes::forehead(&features.reference, at)?,
+        mouth: RegionAxes::mouth(&features.reference, at)?,
+    })
+}
+
+/// Settles every action in one batch and projects its skin through the camera: per action,
+/// every vertex's image position (px). Vertices behind the camera are `None`.
+pub fn simulate(
+    face: &Face,
+    solver: &mut Solver,
+    camera: &Camera,
+    actions: &[Action],
+) -> Result<Vec<Vec<Option<Vec2>>>, SolveError> {
+    let vectors: Vec<MuscleVector> = actions.iter().map(|a| a.muscles.clone()).collect();
+    let states = face.settle_from_rest(solver, &vectors)?;
+    Ok(states
+        .iter()
+        .map(|state| state.surface_cm(&face.tissue).iter().map(|&p| camera.project(p).map(Vec2::from)).collect())
+        .collect())
+}
+
+/// One region's training patterns from simulated actions.
+pub fn region_patterns(
+    network: &RegionNetwork,
+    axes: &FaceAxes,
+    neutral_px: &[Option<Vec2>],
+    actions: &[Action],
+    projected: &[Vec<Option<Vec2>>],
+) -> Vec<mlp::Pattern> {
+    actions
+        .iter()
+        .zip(projected)
+        .map(|(action, points)| {
+            let input = region_input(network, axes, |v| {
+                let v = v as usize;
+                match (points[v], neutral_px[v]) {
+                    (Some(p), Some(q)) => p - q,
+                    _ => Vec2::ZERO,
+                }
+            });
+            let mut target: Vec<f32> = network.muscles.iter().map(|&m| action.muscles.contractions[m]).collect();
+            if network.outputs_jaw {
+                target.push(action.muscles.jaw);
+            }
+            mlp::Pattern::new(input, target, action.strength)
+        })
+        .collect()
+}
