@@ -59,7 +59,7 @@ pub enum EstimateError {
         frame: usize,
     },
     /// Axes of §3-5.
-    #[error("neutral frame {frame}: {source}")]
+    #[error("neutral frame {frame}: the normalisation axes cannot be formed")]
     Axes {
         /// Frame.
         frame: usize,
@@ -67,7 +67,7 @@ pub enum EstimateError {
         source: AxesError,
     },
     /// The solver failed.
-    #[error("frame {frame}: {source}")]
+    #[error("frame {frame}: the tissue solve failed")]
     Solve {
         /// Frame.
         frame: usize,

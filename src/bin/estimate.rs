@@ -383,7 +383,7 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         previous_frame = Some(frame.frame);
         let result: FrameResult = sequence
             .frame(frame.frame, &frame.points_px, frame.frame as f32 / args.fps)
-            .with_context(|| format!("{input_name}: frame {}", frame.frame))?;
+            .with_context(|| input_name.clone())?;
         write!(muscles_csv, "{}", frame.frame)?;
         for c in &result.muscles.contractions {
             write!(muscles_csv, ",{c:.5}")?;

@@ -34,6 +34,9 @@ struct Args {
     dry_run: bool,
 }
 
+/// How often the rich set repeats the paper's patterns.
+const PAPER_REPEATS_IN_RICH: usize = 3;
+
 /// The paper's Table 1 (closed test, px).
 const PAPER_TABLE_1: [(&str, f32); 6] =
     [("anger", 0.05), ("disgust", 0.12), ("fear", 0.03), ("happiness", 0.07), ("sadness", 0.07), ("surprise", 0.04)];
@@ -137,11 +140,20 @@ fn main() -> Result<()> {
         let network = mlp::Network::paper(inputs.len(), hidden, outputs.len(), args.seed + *region as u64)?
             .with_names(inputs, outputs)?;
         let mut wired = RegionNetwork::wire(&face, &features, *region, network, region.name())?;
-        let patterns =
+        let mut patterns =
             patterns::region_patterns(&wired, &axes, &neutral_px, actions, &projected[offset..offset + actions.len()]);
+        if args.patterns == PatternSet::Rich {
+            // The paper's patterns come first; repeated, they keep their weight among the
+            // mixtures.
+            let paper_count = patterns::paper_actions(&face, &presets, *region).len();
+            let paper: Vec<mlp::Pattern> = patterns[..paper_count].to_vec();
+            for _ in 1..PAPER_REPEATS_IN_RICH {
+                patterns.extend(paper.iter().cloned());
+            }
+        }
         offset += actions.len();
         pattern_counts.push(patterns.len());
-        let config = mlp::TrainConfig { seed: args.seed, ..Default::default() };
+        let config = mlp::TrainConfig { seed: args.seed, epochs: 8000, patience: 1000, ..Default::default() };
         wired.network.train(&patterns, &config).with_context(|| format!("training the {} network", region.name()))?;
         networks.push(wired);
     }

@@ -203,11 +203,14 @@ pub enum SolveError {
     Gpu(String),
 }
 
-/// A settle is declared unstable when its energy rises above the energy it started with
-/// (plus this fraction of its magnitude and [`ENERGY_SLACK_N_CM`]), or rises at
-/// [`ENERGY_RISING_CHECKS`] checks in a row. A damped step does not add energy; a momentum
+/// A settle is declared unstable when its energy rises above the energy it started with by
+/// more than [`ENERGY_START_FRACTION`] of its magnitude (plus [`ENERGY_SLACK_N_CM`]), or rises
+/// by more than this fraction at [`ENERGY_RISING_CHECKS`] checks in a row. A damped step does not add energy; a momentum
 /// step can, briefly, when springs change branch, which is why single rises are allowed.
 pub const ENERGY_RISE_FRACTION: f32 = 1e-3;
+/// How far above its starting value the energy may go (fraction of its magnitude): a
+/// momentum step from a warm start may overshoot a little before it settles.
+pub const ENERGY_START_FRACTION: f32 = 0.05;
 /// Absolute slack of the energy check (N·cm).
 pub const ENERGY_SLACK_N_CM: f32 = 1e-6;
 /// How often a failed settle is retried with half the relaxation.
@@ -218,7 +221,7 @@ pub const ENERGY_RISING_CHECKS: usize = 4;
 
 fn energy_diverges(history: &[f32], latest: f32) -> Option<String> {
     let first = *history.first()?;
-    if latest > first + ENERGY_RISE_FRACTION * first.abs() + ENERGY_SLACK_N_CM {
+    if latest > first + ENERGY_START_FRACTION * first.abs() + ENERGY_SLACK_N_CM {
         return Some(format!("the energy grew above its starting value {first:e} to {latest:e} N·cm"));
     }
     let mut series: Vec<f32> = history.iter().rev().take(ENERGY_RISING_CHECKS).rev().copied().collect();
