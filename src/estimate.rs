@@ -17,6 +17,14 @@ use render::Camera;
 use std::collections::BTreeMap;
 use tissue::{Drive, SolveError, Solver, TissueState};
 
+/// At most this fraction of the feature points may be missing on the neutral frame (two
+/// markers merged into one, a point outside the image); a missing point counts as not
+/// moving, which costs accuracy in its region.
+pub const MAX_MISSING_FEATURE_FRACTION: f32 = 0.1;
+
+/// Fewer stable points than this and the head pose is fitted on every point.
+pub const MIN_STABLE_POINTS: usize = 6;
+
 /// How the model was fitted to the person on the neutral frame.
 #[derive(Clone, Debug)]
 pub struct NeutralFit {
@@ -31,6 +39,8 @@ pub struct NeutralFit {
     pub affine_residual_px: f32,
     /// Points used.
     pub points: usize,
+    /// Feature points not found on the neutral frame (vertices).
+    pub missing_feature_points: Vec<u32>,
 }
 
 /// Why a sequence cannot be estimated.
@@ -139,7 +149,7 @@ impl<'a> Sequence<'a> {
         needed.sort_unstable();
         needed.dedup();
         let missing: Vec<u32> = needed.iter().copied().filter(|v| !neutral_px.contains_key(v)).collect();
-        if !missing.is_empty() {
+        if missing.len() as f32 > MAX_MISSING_FEATURE_FRACTION * needed.len() as f32 {
             return Err(EstimateError::TooFewPoints {
                 frame: neutral_frame,
                 found: needed.len() - missing.len(),
@@ -167,6 +177,7 @@ impl<'a> Sequence<'a> {
             similarity_residual_px: similarity.rms_residual_px(&from, &to),
             affine_residual_px: model_to_image.rms_residual_px(&from, &to),
             points: from.len(),
+            missing_feature_points: missing,
         };
         // Reference points of §3-5 that were not measured (markers sit on feature points only)
         // come from the fitted model.
@@ -219,12 +230,19 @@ impl<'a> Sequence<'a> {
         points: &BTreeMap<u32, [f32; 2]>,
         time_s: f32,
     ) -> Result<FrameResult, EstimateError> {
-        // Head motion: the frame's stable points onto the neutral frame's.
-        let (from, to): (Vec<Vec2>, Vec<Vec2>) = STABLE_VERTICES
-            .iter()
-            .filter_map(|v| Some((Vec2::from(*points.get(v)?), *self.neutral_px.get(v)?)))
-            .unzip();
-        let head_to_neutral = Affine2::fit_trimmed(&from, &to, 0.2).unwrap_or(Affine2::IDENTITY);
+        // Head motion: the frame's stable points onto the neutral frame's. Markers sit on
+        // feature points, which expressions do move: without enough stable points, every point
+        // is used and the worst-fitting two fifths are dropped.
+        let pairs = |vertices: &mut dyn Iterator<Item = u32>| -> (Vec<Vec2>, Vec<Vec2>) {
+            vertices.filter_map(|v| Some((Vec2::from(*points.get(&v)?), *self.neutral_px.get(&v)?))).unzip()
+        };
+        let (mut from, mut to) = pairs(&mut STABLE_VERTICES.iter().copied());
+        let mut drop_fraction = 0.2;
+        if from.len() < MIN_STABLE_POINTS {
+            (from, to) = pairs(&mut points.keys().copied());
+            drop_fraction = 0.4;
+        }
+        let head_to_neutral = Affine2::fit_trimmed(&from, &to, drop_fraction).unwrap_or(Affine2::IDENTITY);
         let neutral_to_head = head_to_neutral.inverse().unwrap_or(Affine2::IDENTITY);
         let displacement = |v: u32| match (points.get(&v), self.neutral_px.get(&v)) {
             (Some(&p), Some(&q)) => head_to_neutral.apply(Vec2::from(p)) - q,

@@ -109,4 +109,5 @@ pub fn load_estimator(face: &face::Face, features: &face::FeaturePoints) -> anyh
 pub mod estimate;
 pub mod fitting;
 pub mod frames;
+pub mod synthetic;
 pub mod tracks;

@@ -17,7 +17,7 @@
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use glam::Vec2;
-use muscle_face::estimate::{FrameResult, Model, OneEuroParams, Sequence};
+use muscle_face::estimate::{FrameResult, MAX_MISSING_FEATURE_FRACTION, Model, OneEuroParams, Sequence};
 use muscle_face::frames;
 use muscle_face::tracks::{FramePoints, TracksReader, read_openface};
 use std::collections::BTreeMap;
@@ -205,7 +205,8 @@ impl MarkerSource {
 /// an affine fit on the matches, and a final assignment with a tight gate.
 fn associate_neutral(model: &[(u32, Vec2)], detections: &[markers::Detection]) -> Result<Vec<markers::ExpectedMarker>> {
     let expected_count = model.len();
-    if detections.len() < expected_count {
+    let allowed_missing = (MAX_MISSING_FEATURE_FRACTION * expected_count as f32).floor() as usize;
+    if detections.len() + allowed_missing < expected_count {
         bail!(
             "too few markers: found {} markers, the placement chart has {expected_count} (see `cargo run --release --bin render -- --placement-chart`)",
             detections.len()
@@ -218,38 +219,44 @@ fn associate_neutral(model: &[(u32, Vec2)], detections: &[markers::Detection]) -
     let (cm, cs) = (centre(&model_points), centre(&seen));
     let scale = spread(&seen, cs) / spread(&model_points, cm).max(1e-6);
     let mut guess: Vec<Vec2> = model_points.iter().map(|p| cs + scale * (*p - cm)).collect();
-    for gate_px in [0.25 * spread(&seen, cs), 6.0] {
+    let gates = [0.25 * spread(&seen, cs), 12.0, 6.0];
+    for (round, gate_px) in gates.iter().enumerate() {
         let expected: Vec<markers::ExpectedMarker> = model
             .iter()
             .zip(&guess)
             .map(|(m, g)| markers::ExpectedMarker { id: m.0, position_px: g.to_array() })
             .collect();
-        let association = markers::associate(&expected, detections, gate_px);
-        let matched: Vec<(Vec2, Vec2)> = model_points
+        let association = markers::associate(&expected, detections, *gate_px);
+        if round == gates.len() - 1 {
+            if association.missing_ids.len() > allowed_missing {
+                bail!(
+                    "too few markers where the placement chart puts them: {} of {expected_count} matched ({} markers found); missing at vertices {:?}",
+                    expected_count - association.missing_ids.len(),
+                    detections.len(),
+                    association.missing_ids
+                );
+            }
+            if !association.missing_ids.is_empty() {
+                eprintln!(
+                    "warning: no marker found for the feature points at vertices {:?}; they count as not moving",
+                    association.missing_ids
+                );
+            }
+            return Ok(model
+                .iter()
+                .zip(&association.positions_px)
+                .filter_map(|(m, p)| Some(markers::ExpectedMarker { id: m.0, position_px: (*p)? }))
+                .collect());
+        }
+        let (from, to): (Vec<Vec2>, Vec<Vec2>) = model_points
             .iter()
             .zip(&association.positions_px)
             .filter_map(|(m, p)| Some((*m, Vec2::from((*p)?))))
-            .collect();
-        let (from, to): (Vec<Vec2>, Vec<Vec2>) = matched.into_iter().unzip();
-        if gate_px == 6.0 {
-            if association.missing_ids.is_empty() {
-                return Ok(model
-                    .iter()
-                    .zip(&association.positions_px)
-                    .map(|(m, p)| markers::ExpectedMarker { id: m.0, position_px: p.unwrap_or_default() })
-                    .collect());
-            }
-            bail!(
-                "too few markers where the placement chart puts them: {} of {expected_count} matched ({} markers found); missing at vertices {:?}",
-                expected_count - association.missing_ids.len(),
-                detections.len(),
-                association.missing_ids
-            );
-        }
+            .unzip();
         let affine = muscle_face::fitting::Affine2::fit(&from, &to).context("the markers do not form a face")?;
         guess = model_points.iter().map(|p| affine.apply(*p)).collect();
     }
-    unreachable!("the loop returns on its last gate")
+    unreachable!("the last round returns")
 }
 
 enum Source {
@@ -436,6 +443,7 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         "backend": sequence.backend_name(),
         "neutral_fit": {
             "points": fit.points,
+            "missing_feature_points": fit.missing_feature_points,
             "similarity_residual_px": fit.similarity_residual_px,
             "affine_residual_px": fit.affine_residual_px,
         },

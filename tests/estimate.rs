@@ -1,0 +1,135 @@
+//! The main job on sequences whose truth is known: tracks made by the model itself, seen
+//! through another camera pose and a head that moves, estimated back into muscles.
+
+use glam::{Mat2, Vec2};
+use muscle_face::estimate::{EstimateError, Model, Sequence};
+use muscle_face::fitting::Affine2;
+use muscle_face::patterns;
+use std::collections::BTreeMap;
+
+struct Fixture {
+    face: face::Face,
+    features: face::FeaturePoints,
+    estimator: muscle_face::networks::Estimator,
+    camera: render::Camera,
+    presets: face::Presets,
+}
+
+fn fixture() -> Fixture {
+    let face = muscle_face::default_face().unwrap();
+    let features = muscle_face::default_feature_points(&face).unwrap();
+    let estimator = muscle_face::load_estimator(&face, &features).unwrap();
+    let presets = muscle_face::default_presets(&face).unwrap();
+    Fixture { face, features, estimator, camera: muscle_face::default_camera().unwrap(), presets }
+}
+
+/// Every vertex of each settled muscle vector, through the model camera and then `view`.
+fn tracks(f: &Fixture, vectors: &[face::MuscleVector], views: &[Affine2]) -> Vec<BTreeMap<u32, [f32; 2]>> {
+    let mut solver = tissue::Solver::new(f.face.tissue.clone(), gpu::Backend::Cpu);
+    let states = f.face.settle_from_rest(&mut solver, vectors).unwrap();
+    states
+        .iter()
+        .zip(views)
+        .map(|(state, view)| {
+            state
+                .surface_cm(&f.face.tissue)
+                .iter()
+                .enumerate()
+                .map(|(v, &p)| (v as u32, view.apply(Vec2::from(f.camera.project(p).unwrap())).to_array()))
+                .collect()
+        })
+        .collect()
+}
+
+fn mean_abs(a: &face::MuscleVector, b: &face::MuscleVector) -> f32 {
+    let sum: f32 =
+        a.contractions.iter().zip(&b.contractions).map(|(x, y)| (x - y).abs()).sum::<f32>() + (a.jaw - b.jaw).abs();
+    sum / (a.contractions.len() + 1) as f32
+}
+
+#[test]
+fn an_unseen_blend_seen_through_another_camera_with_head_motion_is_regenerated_within_one_and_a_half_pixels() {
+    let f = fixture();
+    let happiness = &f.presets.get("happiness").unwrap().muscles;
+    let surprise = &f.presets.get("surprise").unwrap().muscles;
+    // A blend of two expressions at strengths the training never used.
+    let blend = |s: f32| face::MuscleVector {
+        contractions: happiness
+            .contractions
+            .iter()
+            .zip(&surprise.contractions)
+            .map(|(a, b)| s * (0.55 * a + 0.35 * b))
+            .collect(),
+        jaw: s * (0.55 * happiness.jaw + 0.35 * surprise.jaw),
+    };
+    let truth: Vec<face::MuscleVector> = [0.0, 0.45, 0.85].iter().map(|&s| blend(s)).collect();
+    // Another person's framing (scale, roll, offset) and a head that turns and shifts a little.
+    let person = Affine2 { matrix: Mat2::from_angle(0.04) * 0.9, translation_px: Vec2::new(25.0, -10.0) };
+    let head = |k: usize| Affine2 {
+        matrix: Mat2::from_angle(0.02 * k as f32) * (1.0 + 0.01 * k as f32),
+        translation_px: Vec2::new(3.0 * k as f32, -2.0 * k as f32),
+    };
+    let views: Vec<Affine2> = (0..truth.len())
+        .map(|k| {
+            let h = head(k);
+            Affine2 {
+                matrix: h.matrix * person.matrix,
+                translation_px: h.matrix * person.translation_px + h.translation_px,
+            }
+        })
+        .collect();
+    let frames = tracks(&f, &truth, &views);
+    let model = Model { face: &f.face, features: &f.features, estimator: &f.estimator, camera: &f.camera };
+    let solver = tissue::Solver::new(f.face.tissue.clone(), gpu::Backend::Cpu);
+    let mut sequence = Sequence::start(model, solver, 0, &frames[0], None).unwrap();
+    assert!(
+        sequence.fit().affine_residual_px < 0.05,
+        "an affine view of the model fits exactly: {:?}",
+        sequence.fit().affine_residual_px
+    );
+    for (k, points) in frames.iter().enumerate() {
+        let result = sequence.frame(k, points, k as f32 / 30.0).unwrap();
+        let muscle_error = mean_abs(&result.muscles, &truth[k]);
+        eprintln!("frame {k}: feature-point error {:.3} px, muscle error {muscle_error:.4}", result.feature_error_px);
+        assert!(result.feature_error_px < 1.5, "frame {k}: {:.3} px", result.feature_error_px);
+        assert!(muscle_error < 0.1, "frame {k}: muscle error {muscle_error}");
+    }
+}
+
+#[test]
+fn a_neutral_frame_without_the_feature_points_is_refused_with_counts() {
+    let f = fixture();
+    let frames = tracks(&f, &[face::MuscleVector::neutral(&f.face.layout)], &[Affine2::IDENTITY]);
+    // One point missing is tolerated (it counts as not moving); five are too many.
+    let mut sparse = frames[0].clone();
+    sparse.remove(&f.features.points[3].vertex);
+    let model = Model { face: &f.face, features: &f.features, estimator: &f.estimator, camera: &f.camera };
+    let solver = tissue::Solver::new(f.face.tissue.clone(), gpu::Backend::Cpu);
+    assert!(Sequence::start(model, solver, 0, &sparse, None).is_ok());
+    for p in &f.features.points[5..10] {
+        sparse.remove(&p.vertex);
+    }
+    let model = Model { face: &f.face, features: &f.features, estimator: &f.estimator, camera: &f.camera };
+    let solver = tissue::Solver::new(f.face.tissue.clone(), gpu::Backend::Cpu);
+    let error = Sequence::start(model, solver, 0, &sparse, None).unwrap_err();
+    let removed: Vec<u32> = std::iter::once(3).chain(5..10).map(|k| f.features.points[k].vertex).collect();
+    assert!(
+        matches!(error, EstimateError::TooFewPoints { found: 36, needed: 42, missing: 6, example, .. } if removed.contains(&example)),
+        "{error}"
+    );
+}
+
+#[test]
+fn the_shipped_networks_are_wired_to_the_shipped_layout_and_feature_points() {
+    let f = fixture();
+    assert_eq!(f.estimator.networks.len(), 3);
+    let inputs: Vec<usize> = f.estimator.networks.iter().map(|n| n.network.input_count()).collect();
+    assert_eq!(inputs, vec![16, 16, 52], "the paper's input sizes");
+    // A network trained for another region is refused.
+    let forehead = f.estimator.networks[0].network.clone();
+    let error =
+        muscle_face::networks::RegionNetwork::wire(&f.face, &f.features, face::Region::Mouth, forehead, "x.json")
+            .unwrap_err();
+    assert!(error.to_string().contains("x.json"), "{error}");
+    let _ = patterns::STEPS;
+}
