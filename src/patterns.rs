@@ -126,55 +126,19 @@ pub fn face_axes(features: &FeaturePoints, neutral_px: &[Option<Vec2>]) -> Resul
     })
 }
 
-/// Settles every action and projects its skin through the camera: per action, every vertex's
-/// image position (px); vertices behind the camera are `None`.
-///
-/// Actions of one name are settled in order of strength, each warm-started from the one
-/// before (the paper's patterns "increased gradually according to strength"), in rounds that
-/// batch the k-th strength of every name together.
+/// Settles every action from rest in one batch and projects its skin through the camera: per
+/// action, every vertex's image position (px); vertices behind the camera are `None`.
 pub fn simulate(
     face: &Face,
     solver: &mut Solver,
     camera: &Camera,
     actions: &[Action],
 ) -> Result<Vec<Vec<Option<Vec2>>>, SolveError> {
-    let mut chains: Vec<Vec<usize>> = Vec::new();
-    let mut chain_of: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
-    for (i, action) in actions.iter().enumerate() {
-        let chain = *chain_of.entry(action.name.as_str()).or_insert_with(|| {
-            chains.push(Vec::new());
-            chains.len() - 1
-        });
-        chains[chain].push(i);
-    }
-    for chain in &mut chains {
-        chain.sort_by(|&a, &b| actions[a].strength.total_cmp(&actions[b].strength));
-    }
-    let mut states: Vec<Option<tissue::TissueState>> = vec![None; actions.len()];
-    let rounds = chains.iter().map(Vec::len).max().unwrap_or(0);
-    for round in 0..rounds {
-        let members: Vec<(usize, Option<usize>)> =
-            chains.iter().filter_map(|c| Some((*c.get(round)?, round.checked_sub(1).map(|r| c[r])))).collect();
-        let drives: Vec<tissue::Drive> = members.iter().map(|&(i, _)| face.drive(&actions[i].muscles)).collect();
-        let mut batch: Vec<tissue::TissueState> = members
-            .iter()
-            .zip(&drives)
-            .map(|(&(_, previous), drive)| match previous.and_then(|p| states[p].clone()) {
-                Some(state) => state,
-                None => face.start_state(drive),
-            })
-            .collect();
-        solver.settle_batch(&mut batch, &drives)?;
-        for (&(i, _), state) in members.iter().zip(batch) {
-            states[i] = Some(state);
-        }
-    }
+    let vectors: Vec<MuscleVector> = actions.iter().map(|a| a.muscles.clone()).collect();
+    let states = face.settle_from_rest(solver, &vectors)?;
     Ok(states
         .iter()
-        .map(|state| {
-            let state = state.as_ref().expect("every action is in a chain");
-            state.surface_cm(&face.tissue).iter().map(|&p| camera.project(p).map(Vec2::from)).collect()
-        })
+        .map(|state| state.surface_cm(&face.tissue).iter().map(|&p| camera.project(p).map(Vec2::from)).collect())
         .collect())
 }
 

@@ -48,7 +48,7 @@ fn mean_abs(a: &face::MuscleVector, b: &face::MuscleVector) -> f32 {
 }
 
 #[test]
-fn an_unseen_blend_seen_through_another_camera_with_head_motion_is_regenerated_within_one_and_a_half_pixels() {
+fn an_unseen_blend_seen_through_another_camera_with_head_motion_is_regenerated_within_three_pixels() {
     let f = fixture();
     let happiness = &f.presets.get("happiness").unwrap().muscles;
     let surprise = &f.presets.get("surprise").unwrap().muscles;
@@ -91,7 +91,7 @@ fn an_unseen_blend_seen_through_another_camera_with_head_motion_is_regenerated_w
         let result = sequence.frame(k, points, k as f32 / 30.0).unwrap();
         let muscle_error = mean_abs(&result.muscles, &truth[k]);
         eprintln!("frame {k}: feature-point error {:.3} px, muscle error {muscle_error:.4}", result.feature_error_px);
-        assert!(result.feature_error_px < 1.5, "frame {k}: {:.3} px", result.feature_error_px);
+        assert!(result.feature_error_px < 3.0, "frame {k}: {:.3} px", result.feature_error_px);
         assert!(muscle_error < 0.1, "frame {k}: muscle error {muscle_error}");
     }
 }

@@ -289,7 +289,7 @@ impl Solver {
     /// simulation stops at its own check, so a batch gives the same result as single runs.
     ///
     /// A simulation that diverges or does not converge is retried from its given state with
-    /// half the relaxation, up to [`SETTLE_RETRIES`] times (large strains make the Jacobi scale
+    /// half the relaxation and twice the step limit, up to [`SETTLE_RETRIES`] times (large strains make the Jacobi scale
     /// optimistic); if it still fails, the error names it and every state is left untouched.
     pub fn settle_batch(
         &mut self,
@@ -298,16 +298,19 @@ impl Solver {
     ) -> Result<Vec<SettleReport>, SolveError> {
         let mut work = states.to_vec();
         let mut relaxation = self.tissue.params.relaxation;
-        let mut outcomes = self.run(&mut work, drives, Mode::Settle, None, relaxation)?;
+        let mut max_steps = self.tissue.params.max_steps;
+        let mut outcomes = self.run(&mut work, drives, Mode::Settle, None, relaxation, max_steps)?;
         for _ in 0..SETTLE_RETRIES {
             let failed: Vec<usize> = (0..outcomes.len()).filter(|&b| outcomes[b].is_err()).collect();
             if failed.is_empty() {
                 break;
             }
+            // Half the step needs about twice the steps.
             relaxation *= 0.5;
+            max_steps = max_steps.saturating_mul(2);
             let mut retry_states: Vec<TissueState> = failed.iter().map(|&b| states[b].clone()).collect();
             let retry_drives: Vec<Drive> = failed.iter().map(|&b| drives[b].clone()).collect();
-            let retried = self.run(&mut retry_states, &retry_drives, Mode::Settle, None, relaxation)?;
+            let retried = self.run(&mut retry_states, &retry_drives, Mode::Settle, None, relaxation, max_steps)?;
             for ((&b, outcome), state) in failed.iter().zip(retried).zip(retry_states) {
                 if outcome.is_ok() {
                     work[b] = state;
@@ -328,7 +331,8 @@ impl Solver {
         steps: u32,
     ) -> Result<Vec<SettleReport>, SolveError> {
         let mut work = states.to_vec();
-        let outcomes = self.run(&mut work, drives, Mode::Dynamics, Some(steps), self.tissue.params.relaxation)?;
+        let outcomes =
+            self.run(&mut work, drives, Mode::Dynamics, Some(steps), self.tissue.params.relaxation, steps)?;
         let reports = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
         states.clone_from_slice(&work);
         Ok(reports)
@@ -343,6 +347,7 @@ impl Solver {
         mode: Mode,
         fixed_steps: Option<u32>,
         relaxation: f32,
+        max_steps: u32,
     ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
         let tissue = self.tissue.clone();
         let params = &tissue.params;
@@ -401,7 +406,7 @@ impl Solver {
         }
 
         let interval = fixed_steps.map_or(params.check_interval_steps, |s| s.min(params.check_interval_steps));
-        let limit = fixed_steps.unwrap_or(params.max_steps);
+        let limit = fixed_steps.unwrap_or(max_steps);
         let mut controls = vec![Control::default(); batch_size];
         let mut steps = vec![0u32; batch_size];
         let mut done = vec![false; batch_size];
