@@ -59,12 +59,7 @@ impl RegionAxes {
 
     /// The forehead axes from the neutral positions of the reference points.
     pub fn forehead(reference: &ReferencePoints, neutral_px: impl Fn(u32) -> Option<Vec2>) -> Result<Self, AxesError> {
-        let get = |name: &str, v: u32| {
-            neutral_px(v).ok_or_else(|| AxesError {
-                region: "forehead",
-                problem: format!("point {name} (vertex {v}) is missing on the neutral frame"),
-            })
-        };
+        let get = |name, v| reference_point("forehead", name, v, &neutral_px);
         let a = get("A", reference.forehead_a)?;
         let b = get("B", reference.forehead_b)?;
         let e = get("E", reference.forehead_e)?;
@@ -73,12 +68,7 @@ impl RegionAxes {
 
     /// The mouth axes from the neutral positions of the reference points.
     pub fn mouth(reference: &ReferencePoints, neutral_px: impl Fn(u32) -> Option<Vec2>) -> Result<Self, AxesError> {
-        let get = |name: &str, v: u32| {
-            neutral_px(v).ok_or_else(|| AxesError {
-                region: "mouth",
-                problem: format!("point {name} (vertex {v}) is missing on the neutral frame"),
-            })
-        };
+        let get = |name, v| reference_point("mouth", name, v, &neutral_px);
         let a = get("A", reference.mouth_a)?;
         let b = get("B", reference.mouth_b)?;
         let e = get("E", reference.mouth_e)?;
@@ -91,4 +81,16 @@ impl RegionAxes {
     pub fn normalise(&self, displacement_px: Vec2) -> [f32; 2] {
         [displacement_px.dot(self.x_axis) / self.x_length_px, displacement_px.dot(self.y_axis) / self.y_length_px]
     }
+}
+
+fn reference_point(
+    region: &'static str,
+    name: &str,
+    vertex: u32,
+    neutral_px: &impl Fn(u32) -> Option<Vec2>,
+) -> Result<Vec2, AxesError> {
+    neutral_px(vertex).ok_or_else(|| AxesError {
+        region,
+        problem: format!("point {name} (vertex {vertex}) is missing on the neutral frame"),
+    })
 }
