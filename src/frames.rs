@@ -171,3 +171,98 @@ pub fn png_bytes(image: &image::RgbImage) -> Result<Vec<u8>> {
     .write_image(image.as_raw(), image.width(), image.height(), image::ExtendedColorType::Rgb8)?;
     Ok(bytes)
 }
+
+/// Markers of an image sequence, from the neutral frame on: the first frame's markers are
+/// matched to the feature points, then tracked frame to frame.
+#[derive(Debug)]
+pub struct MarkerTracking {
+    tracker: Option<markers::Tracker>,
+    model_feature_px: Vec<(u32, Vec2)>,
+}
+
+impl MarkerTracking {
+    /// Ready for the neutral frame of `face` seen through the model camera.
+    pub fn new(face: &face::Face, features: &face::FeaturePoints, camera: &render::Camera) -> Self {
+        let model_px = crate::patterns::neutral_projection(face, camera);
+        let model_feature_px =
+            features.points.iter().filter_map(|p| Some((p.vertex, model_px[p.vertex as usize]?))).collect();
+        Self { tracker: None, model_feature_px }
+    }
+
+    /// The markers of the next frame, by vertex (the first call takes the neutral frame).
+    pub fn track(&mut self, view: markers::RgbView<'_>) -> Result<std::collections::BTreeMap<u32, [f32; 2]>> {
+        let tracker = match &mut self.tracker {
+            Some(tracker) => tracker,
+            None => {
+                let mut detector = markers::Detector::new(markers::DetectorParams::default())?;
+                let detections = detector.detect(view);
+                let expected = associate_neutral(&self.model_feature_px, &detections).context("the neutral frame")?;
+                self.tracker.insert(markers::Tracker::new(markers::TrackerParams::default(), &expected)?)
+            }
+        };
+        let tracked = tracker.track(view);
+        Ok(tracker.ids().iter().zip(&tracked.positions_px).filter_map(|(&id, p)| Some((id, (*p)?))).collect())
+    }
+}
+
+/// Matches the neutral frame's markers to the feature points: a first guess that maps the
+/// model's feature points onto the markers' centre and spread, an assignment with a wide gate,
+/// an affine fit on the matches, and a final assignment with a tight gate.
+pub fn associate_neutral(
+    model: &[(u32, Vec2)],
+    detections: &[markers::Detection],
+) -> Result<Vec<markers::ExpectedMarker>> {
+    let expected_count = model.len();
+    let allowed_missing = (crate::estimate::MAX_MISSING_FEATURE_FRACTION * expected_count as f32).floor() as usize;
+    if detections.len() + allowed_missing < expected_count {
+        bail!(
+            "too few markers: found {} markers, the placement chart has {expected_count} (see `cargo run --release --bin render -- --placement-chart`)",
+            detections.len()
+        );
+    }
+    let seen: Vec<Vec2> = detections.iter().map(|d| Vec2::from(d.centre_px)).collect();
+    let centre = |p: &[Vec2]| p.iter().copied().sum::<Vec2>() / p.len() as f32;
+    let spread = |p: &[Vec2], c: Vec2| (p.iter().map(|q| q.distance_squared(c)).sum::<f32>() / p.len() as f32).sqrt();
+    let model_points: Vec<Vec2> = model.iter().map(|m| m.1).collect();
+    let (cm, cs) = (centre(&model_points), centre(&seen));
+    let scale = spread(&seen, cs) / spread(&model_points, cm).max(1e-6);
+    let mut guess: Vec<Vec2> = model_points.iter().map(|p| cs + scale * (*p - cm)).collect();
+    let gates = [0.25 * spread(&seen, cs), 12.0, 6.0];
+    for (round, gate_px) in gates.iter().enumerate() {
+        let expected: Vec<markers::ExpectedMarker> = model
+            .iter()
+            .zip(&guess)
+            .map(|(m, g)| markers::ExpectedMarker { id: m.0, position_px: g.to_array() })
+            .collect();
+        let association = markers::associate(&expected, detections, *gate_px);
+        if round == gates.len() - 1 {
+            if association.missing_ids.len() > allowed_missing {
+                bail!(
+                    "too few markers where the placement chart puts them: {} of {expected_count} matched ({} markers found); missing at vertices {:?}",
+                    expected_count - association.missing_ids.len(),
+                    detections.len(),
+                    association.missing_ids
+                );
+            }
+            if !association.missing_ids.is_empty() {
+                eprintln!(
+                    "warning: no marker found for the feature points at vertices {:?}; they count as not moving",
+                    association.missing_ids
+                );
+            }
+            return Ok(model
+                .iter()
+                .zip(&association.positions_px)
+                .filter_map(|(m, p)| Some(markers::ExpectedMarker { id: m.0, position_px: (*p)? }))
+                .collect());
+        }
+        let (from, to): (Vec<Vec2>, Vec<Vec2>) = model_points
+            .iter()
+            .zip(&association.positions_px)
+            .filter_map(|(m, p)| Some((*m, Vec2::from((*p)?))))
+            .unzip();
+        let affine = crate::fitting::Affine2::fit(&from, &to).context("the markers do not form a face")?;
+        guess = model_points.iter().map(|p| affine.apply(*p)).collect();
+    }
+    unreachable!("the last round returns")
+}

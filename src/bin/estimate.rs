@@ -16,11 +16,9 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use glam::Vec2;
-use muscle_face::estimate::{FrameResult, MAX_MISSING_FEATURE_FRACTION, Model, OneEuroParams, Sequence};
+use muscle_face::estimate::{FrameResult, Model, OneEuroParams, Sequence};
 use muscle_face::frames;
 use muscle_face::tracks::{FramePoints, TracksReader, read_openface};
-use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -138,12 +136,11 @@ struct MarkerSource {
     paths: Vec<PathBuf>,
     next: usize,
     size: Option<(u32, u32)>,
-    tracker: Option<markers::Tracker>,
+    tracking: frames::MarkerTracking,
     skip_bad_frames: bool,
     skipped: Vec<String>,
     /// The last frame read, for painting.
     current: Option<image::RgbImage>,
-    model_feature_px: Vec<(u32, Vec2)>,
 }
 
 impl MarkerSource {
@@ -182,81 +179,11 @@ impl MarkerSource {
     fn next_frame(&mut self) -> Result<Option<FramePoints>> {
         let Some((k, image)) = self.read()? else { return Ok(None) };
         let view = markers::RgbView::new(image.width() as usize, image.height() as usize, image.as_raw())?;
-        let tracker = match &mut self.tracker {
-            Some(tracker) => tracker,
-            None => {
-                let mut detector = markers::Detector::new(markers::DetectorParams::default())?;
-                let detections = detector.detect(view);
-                let expected = associate_neutral(&self.model_feature_px, &detections)
-                    .with_context(|| format!("frame {k} ({}), the neutral frame", self.paths[k].display()))?;
-                self.tracker.insert(markers::Tracker::new(markers::TrackerParams::default(), &expected)?)
-            }
-        };
-        let tracked = tracker.track(view);
-        let points_px: BTreeMap<u32, [f32; 2]> =
-            tracker.ids().iter().zip(&tracked.positions_px).filter_map(|(&id, p)| Some((id, (*p)?))).collect();
+        let points_px =
+            self.tracking.track(view).with_context(|| format!("frame {k} ({})", self.paths[k].display()))?;
         self.current = Some(image);
         Ok(Some(FramePoints { frame: k, points_px }))
     }
-}
-
-/// Matches the neutral frame's markers to the feature points: a first guess that maps the
-/// model's feature points onto the markers' centre and spread, an assignment with a wide gate,
-/// an affine fit on the matches, and a final assignment with a tight gate.
-fn associate_neutral(model: &[(u32, Vec2)], detections: &[markers::Detection]) -> Result<Vec<markers::ExpectedMarker>> {
-    let expected_count = model.len();
-    let allowed_missing = (MAX_MISSING_FEATURE_FRACTION * expected_count as f32).floor() as usize;
-    if detections.len() + allowed_missing < expected_count {
-        bail!(
-            "too few markers: found {} markers, the placement chart has {expected_count} (see `cargo run --release --bin render -- --placement-chart`)",
-            detections.len()
-        );
-    }
-    let seen: Vec<Vec2> = detections.iter().map(|d| Vec2::from(d.centre_px)).collect();
-    let centre = |p: &[Vec2]| p.iter().copied().sum::<Vec2>() / p.len() as f32;
-    let spread = |p: &[Vec2], c: Vec2| (p.iter().map(|q| q.distance_squared(c)).sum::<f32>() / p.len() as f32).sqrt();
-    let model_points: Vec<Vec2> = model.iter().map(|m| m.1).collect();
-    let (cm, cs) = (centre(&model_points), centre(&seen));
-    let scale = spread(&seen, cs) / spread(&model_points, cm).max(1e-6);
-    let mut guess: Vec<Vec2> = model_points.iter().map(|p| cs + scale * (*p - cm)).collect();
-    let gates = [0.25 * spread(&seen, cs), 12.0, 6.0];
-    for (round, gate_px) in gates.iter().enumerate() {
-        let expected: Vec<markers::ExpectedMarker> = model
-            .iter()
-            .zip(&guess)
-            .map(|(m, g)| markers::ExpectedMarker { id: m.0, position_px: g.to_array() })
-            .collect();
-        let association = markers::associate(&expected, detections, *gate_px);
-        if round == gates.len() - 1 {
-            if association.missing_ids.len() > allowed_missing {
-                bail!(
-                    "too few markers where the placement chart puts them: {} of {expected_count} matched ({} markers found); missing at vertices {:?}",
-                    expected_count - association.missing_ids.len(),
-                    detections.len(),
-                    association.missing_ids
-                );
-            }
-            if !association.missing_ids.is_empty() {
-                eprintln!(
-                    "warning: no marker found for the feature points at vertices {:?}; they count as not moving",
-                    association.missing_ids
-                );
-            }
-            return Ok(model
-                .iter()
-                .zip(&association.positions_px)
-                .filter_map(|(m, p)| Some(markers::ExpectedMarker { id: m.0, position_px: (*p)? }))
-                .collect());
-        }
-        let (from, to): (Vec<Vec2>, Vec<Vec2>) = model_points
-            .iter()
-            .zip(&association.positions_px)
-            .filter_map(|(m, p)| Some((*m, Vec2::from((*p)?))))
-            .unzip();
-        let affine = muscle_face::fitting::Affine2::fit(&from, &to).context("the markers do not form a face")?;
-        guess = model_points.iter().map(|p| affine.apply(*p)).collect();
-    }
-    unreachable!("the last round returns")
 }
 
 enum Source {
@@ -311,18 +238,14 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         (Source::Frames(read_openface(path)?.into_iter()), path.display().to_string(), stem_out(path))
     } else if let Some(input) = &args.frames {
         let paths = frames::list_frames(input)?;
-        let model_px = muscle_face::patterns::neutral_projection(&face, &camera);
-        let model_feature_px =
-            features.points.iter().filter_map(|p| Some((p.vertex, model_px[p.vertex as usize]?))).collect();
         let source = MarkerSource {
             paths,
             next: 0,
             size: None,
-            tracker: None,
+            tracking: frames::MarkerTracking::new(&face, &features, &camera),
             skip_bad_frames: args.skip_bad_frames,
             skipped: Vec::new(),
             current: None,
-            model_feature_px,
         };
         let name = Path::new(input.trim_end_matches('/'))
             .file_name()

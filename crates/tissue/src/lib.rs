@@ -204,31 +204,22 @@ pub enum SolveError {
 }
 
 /// A settle is declared unstable when its energy rises above the energy it started with by
-/// more than [`ENERGY_START_FRACTION`] of its magnitude (plus [`ENERGY_SLACK_N_CM`]), or rises
-/// by more than this fraction at [`ENERGY_RISING_CHECKS`] checks in a row. A damped step does not add energy; a momentum
-/// step can, briefly, when springs change branch, which is why single rises are allowed.
-pub const ENERGY_RISE_FRACTION: f32 = 1e-3;
-/// How far above its starting value the energy may go (fraction of its magnitude): a
-/// momentum step from a warm start may overshoot a little before it settles.
-pub const ENERGY_START_FRACTION: f32 = 0.05;
+/// more than its own magnitude (plus [`ENERGY_SLACK_N_CM`]), or a node moves more than
+/// [`MAX_STEP_CM`] in one step. A diverging solve soon passes both bounds; a converging one
+/// can raise its energy a little (a momentum step overshoots; the skull constraint pushes
+/// fascia out when the jaw moves the skull into it), which is why small rises are allowed.
+pub const ENERGY_START_FRACTION: f32 = 1.0;
 /// Absolute slack of the energy check (N·cm).
-pub const ENERGY_SLACK_N_CM: f32 = 1e-6;
+pub const ENERGY_SLACK_N_CM: f32 = 1e-3;
+/// No node of a converging solve moves this far in one step (cm).
+pub const MAX_STEP_CM: f32 = 1.0;
 /// How often a failed settle is retried with half the relaxation.
 pub const SETTLE_RETRIES: usize = 3;
 
-/// Consecutive rising checks that mean divergence.
-pub const ENERGY_RISING_CHECKS: usize = 4;
-
 fn energy_diverges(history: &[f32], latest: f32) -> Option<String> {
     let first = *history.first()?;
-    if latest > first + ENERGY_START_FRACTION * first.abs() + ENERGY_SLACK_N_CM {
-        return Some(format!("the energy grew above its starting value {first:e} to {latest:e} N·cm"));
-    }
-    let mut series: Vec<f32> = history.iter().rev().take(ENERGY_RISING_CHECKS).rev().copied().collect();
-    series.push(latest);
-    let rising = series.len() > ENERGY_RISING_CHECKS
-        && series.windows(2).all(|w| w[1] > w[0] + ENERGY_RISE_FRACTION * w[0].abs() + ENERGY_SLACK_N_CM);
-    rising.then(|| format!("the energy rose at {ENERGY_RISING_CHECKS} checks in a row, to {latest:e} N·cm"))
+    (latest > first + ENERGY_START_FRACTION * first.abs() + ENERGY_SLACK_N_CM)
+        .then(|| format!("the energy grew above its starting value {first:e} to {latest:e} N·cm"))
 }
 
 enum Engine {
@@ -444,6 +435,8 @@ impl Solver {
                 let report = reports[b];
                 let diverged = if report.non_finite != 0 {
                     Some("a position or force became NaN or infinite".to_string())
+                } else if report.max_step_cm > MAX_STEP_CM {
+                    Some(format!("a node moved {:.2} cm in one step", report.max_step_cm))
                 } else if mode == Mode::Settle {
                     energy_diverges(&histories[b], report.energy_n_cm)
                 } else {
