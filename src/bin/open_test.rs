@@ -46,7 +46,7 @@ fn main() -> Result<()> {
     let estimator = muscle_face::load_estimator(&face, &features)?;
     let camera = muscle_face::default_camera()?;
     let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("notice: {notice}"))?;
-    let mut generator = Generator::new(face.clone(), camera.clone(), backend);
+    let mut generator = Generator::new(face.clone(), camera, backend);
     let model = Model { face: &face, features: &features, estimator: &estimator, camera: &camera };
     let neutral = MuscleVector::neutral(&face.layout);
     let all: Vec<_> = presets.presets.iter().collect();
