@@ -326,7 +326,9 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
             result.regenerated_px.iter().enumerate().filter_map(|(v, p)| Some((v as u32, p.map(|p| p.to_array())?))),
         )?;
         if let (true, Some(texture), Some(input)) = (write_frames, &neutral_image, source.image()) {
-            let mut canvas = texture.clone();
+            // Painted over the input frame, so what the regenerated face does not cover is the
+            // scene as it is now rather than the neutral face.
+            let mut canvas = input.clone();
             frames::paint_face(
                 &mut canvas,
                 texture,
