@@ -84,12 +84,12 @@ fn course_vertices(muscle: &face::Muscle) -> Vec<u32> {
         .collect()
 }
 
-/// Each muscle acts where py-feat's geodesic muscle map (shared/data/pyfeat-muscle-map) puts
+/// Each muscle acts where py-feat's geodesic muscle map (assets/pyfeat-muscle-map) puts
 /// it: its zone of influence or its course shares vertices with the py-feat region.
 #[test]
 fn the_py_feat_region_of_each_muscle_overlaps_its_zone_of_influence() {
     let map: serde_json::Value =
-        serde_json::from_str(&read("../shared/data/pyfeat-muscle-map/muscle_to_mesh_map.json"))
+        serde_json::from_str(&read("assets/pyfeat-muscle-map/muscle_to_mesh_map.json"))
             .expect("py-feat muscle map");
     let pairs = [
         ("frontalis_inner", "frontalis_inner"),
