@@ -89,8 +89,7 @@ fn course_vertices(muscle: &face::Muscle) -> Vec<u32> {
 #[test]
 fn the_py_feat_region_of_each_muscle_overlaps_its_zone_of_influence() {
     let map: serde_json::Value =
-        serde_json::from_str(&read("assets/pyfeat-muscle-map/muscle_to_mesh_map.json"))
-            .expect("py-feat muscle map");
+        serde_json::from_str(&read("assets/pyfeat-muscle-map/muscle_to_mesh_map.json")).expect("py-feat muscle map");
     let pairs = [
         ("frontalis_inner", "frontalis_inner"),
         ("frontalis_outer", "frontalis_outer"),
