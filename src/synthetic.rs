@@ -817,39 +817,3 @@ fn convolve_columns(pixels: &[f32], width: usize, height: usize, kernel: &[f32])
         })
         .collect()
 }
-
-/// The muscle curves CSV header: `frame,<muscle names…>,jaw`.
-pub fn muscle_csv_header(face: &Face) -> String {
-    let mut header = String::from("frame");
-    for muscle in &face.layout.muscles {
-        header.push(',');
-        header.push_str(&muscle.name);
-    }
-    header.push_str(",jaw\n");
-    header
-}
-
-/// One row of the muscle curves CSV.
-pub fn muscle_csv_row(frame: usize, muscles: &MuscleVector) -> String {
-    let mut row = frame.to_string();
-    for c in muscles.contractions.iter().chain([&muscles.jaw]) {
-        row.push_str(&format!(",{c:.6}"));
-    }
-    row.push('\n');
-    row
-}
-
-/// The tracks CSV header: `frame,index,x,y`.
-pub const TRACKS_CSV_HEADER: &str = "frame,index,x,y\n";
-
-/// The tracks CSV rows of one frame: one per point that projects, points behind the camera
-/// missing; x, y in px with 4 decimals.
-pub fn tracks_csv_rows(frame: usize, points_px: &[Option<[f32; 2]>]) -> String {
-    let mut rows = String::with_capacity(points_px.len() * 24);
-    for (index, point) in points_px.iter().enumerate() {
-        if let Some([x, y]) = point {
-            rows.push_str(&format!("{frame},{index},{x:.4},{y:.4}\n"));
-        }
-    }
-    rows
-}

@@ -161,16 +161,40 @@ impl TracksReader {
     }
 }
 
-/// Writes tracks rows for one frame in the tracks format.
-pub fn write_rows(
-    out: &mut impl std::io::Write,
-    frame: usize,
-    points: impl IntoIterator<Item = (u32, [f32; 2])>,
-) -> std::io::Result<()> {
-    for (index, [x, y]) in points {
-        writeln!(out, "{frame},{index},{x:.3},{y:.3}")?;
+/// The muscle curves CSV header: `frame,<muscle name>,...,jaw`.
+pub fn muscle_csv_header(face: &face::Face) -> String {
+    let mut header = String::from("frame");
+    for muscle in &face.layout.muscles {
+        header.push(',');
+        header.push_str(&muscle.name);
     }
-    Ok(())
+    header.push_str(",jaw\n");
+    header
+}
+
+/// One row of the muscle curves CSV.
+pub fn muscle_csv_row(frame: usize, muscles: &face::MuscleVector) -> String {
+    let mut row = frame.to_string();
+    for c in muscles.contractions.iter().chain([&muscles.jaw]) {
+        row.push_str(&format!(",{c:.6}"));
+    }
+    row.push('\n');
+    row
+}
+
+/// The tracks CSV header: `frame,index,x,y`.
+pub const TRACKS_CSV_HEADER: &str = "frame,index,x,y\n";
+
+/// The tracks CSV rows of one frame, one per (vertex, point); a point that is `None` (not
+/// seen, or behind the camera) is a missing row. x, y in px with 4 decimals.
+pub fn tracks_csv_rows(frame: usize, points_px: impl IntoIterator<Item = (u32, Option<[f32; 2]>)>) -> String {
+    let mut rows = String::new();
+    for (index, point) in points_px {
+        if let Some([x, y]) = point {
+            rows.push_str(&format!("{frame},{index},{x:.4},{y:.4}\n"));
+        }
+    }
+    rows
 }
 
 /// The iBUG 68-point scheme (OpenFace, dlib) to MediaPipe landmarks = vertices of the

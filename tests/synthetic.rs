@@ -281,13 +281,13 @@ fn noise_blur_and_lighting_change_pixels_but_keep_markers_detectable() {
 fn truth_csv_rows_follow_the_formats() {
     let fixture = fixture();
     let face = fixture.generator.face();
-    let header = synthetic::muscle_csv_header(face);
+    let header = muscle_face::tracks::muscle_csv_header(face);
     assert!(header.starts_with("frame,") && header.ends_with(",jaw\n"));
     assert_eq!(header.split(',').count(), face.layout.len() + 2);
-    let row = synthetic::muscle_csv_row(7, &fixture.happiness);
+    let row = muscle_face::tracks::muscle_csv_row(7, &fixture.happiness);
     assert_eq!(row.split(',').count(), face.layout.len() + 2);
     assert!(row.starts_with("7,"));
-    assert_eq!(synthetic::TRACKS_CSV_HEADER, "frame,index,x,y\n");
-    let rows = synthetic::tracks_csv_rows(3, &[Some([1.5, 2.25]), None, Some([10.0, 20.0])]);
+    assert_eq!(muscle_face::tracks::TRACKS_CSV_HEADER, "frame,index,x,y\n");
+    let rows = muscle_face::tracks::tracks_csv_rows(3, [(0, Some([1.5, 2.25])), (1, None), (2, Some([10.0, 20.0]))]);
     assert_eq!(rows, "3,0,1.5000,2.2500\n3,2,10.0000,20.0000\n", "a point behind the camera is a missing row");
 }

@@ -17,8 +17,8 @@
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use muscle_face::estimate::{FrameResult, Model, OneEuroParams, Sequence};
-use muscle_face::frames;
 use muscle_face::tracks::{FramePoints, TracksReader, read_openface};
+use muscle_face::{frames, tracks};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -280,13 +280,12 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
     let mut sequence = Sequence::start(model, solver, neutral.frame, &neutral.points_px, smoothing)
         .with_context(|| format!("{input_name}: fitting the face to the neutral frame"))?;
 
-    let names: Vec<String> = face.layout.muscles.iter().map(|m| m.name.clone()).collect();
     let mut muscles_csv = std::io::BufWriter::new(std::fs::File::create(staging.path("muscles.csv"))?);
-    writeln!(muscles_csv, "frame,{},jaw", names.join(","))?;
+    muscles_csv.write_all(tracks::muscle_csv_header(&face).as_bytes())?;
     let mut tracked_csv = std::io::BufWriter::new(std::fs::File::create(staging.path("tracked.csv"))?);
-    writeln!(tracked_csv, "frame,index,x,y")?;
+    tracked_csv.write_all(tracks::TRACKS_CSV_HEADER.as_bytes())?;
     let mut regenerated_csv = std::io::BufWriter::new(std::fs::File::create(staging.path("regenerated.csv"))?);
-    writeln!(regenerated_csv, "frame,index,x,y")?;
+    regenerated_csv.write_all(tracks::TRACKS_CSV_HEADER.as_bytes())?;
 
     let progress = indicatif::ProgressBar::new_spinner();
     progress.set_style(
@@ -314,17 +313,11 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         let result: FrameResult = sequence
             .frame(frame.frame, &frame.points_px, frame.frame as f32 / args.fps)
             .with_context(|| input_name.clone())?;
-        write!(muscles_csv, "{}", frame.frame)?;
-        for c in &result.muscles.contractions {
-            write!(muscles_csv, ",{c:.5}")?;
-        }
-        writeln!(muscles_csv, ",{:.5}", result.muscles.jaw)?;
-        muscle_face::tracks::write_rows(&mut tracked_csv, frame.frame, frame.points_px.iter().map(|(&v, &p)| (v, p)))?;
-        muscle_face::tracks::write_rows(
-            &mut regenerated_csv,
-            frame.frame,
-            result.regenerated_px.iter().enumerate().filter_map(|(v, p)| Some((v as u32, p.map(|p| p.to_array())?))),
-        )?;
+        muscles_csv.write_all(tracks::muscle_csv_row(frame.frame, &result.muscles).as_bytes())?;
+        let tracked = frame.points_px.iter().map(|(&v, &p)| (v, Some(p)));
+        tracked_csv.write_all(tracks::tracks_csv_rows(frame.frame, tracked).as_bytes())?;
+        let regenerated = (0u32..).zip(result.regenerated_px.iter().map(|p| p.map(|p| p.to_array())));
+        regenerated_csv.write_all(tracks::tracks_csv_rows(frame.frame, regenerated).as_bytes())?;
         if let (true, Some(texture), Some(input)) = (write_frames, &neutral_image, source.image()) {
             // Painted over the input frame, so what the regenerated face does not cover is the
             // scene as it is now rather than the neutral face.

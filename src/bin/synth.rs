@@ -135,16 +135,18 @@ fn main() -> Result<()> {
     std::fs::create_dir_all(&frames_dir).with_context(|| format!("cannot create {}", frames_dir.display()))?;
     let mut muscles_csv = StreamedFile::create(&args.out.join("truth_muscles.csv"))?;
     let mut tracks_csv = StreamedFile::create(&args.out.join("truth_tracks.csv"))?;
-    muscles_csv.write(synthetic::muscle_csv_header(&face).as_bytes())?;
-    tracks_csv.write(synthetic::TRACKS_CSV_HEADER.as_bytes())?;
+    muscles_csv.write(muscle_face::tracks::muscle_csv_header(&face).as_bytes())?;
+    tracks_csv.write(muscle_face::tracks::TRACKS_CSV_HEADER.as_bytes())?;
     let mut generator = Generator::new(face, camera, backend);
     let started = std::time::Instant::now();
     generator.generate(&spec, |frame| -> Result<()> {
         let k = frame.truth.frame;
         let path = frames_dir.join(format!("frame_{k:04}.png"));
         write_atomically(&path, &frame.image.encode_png()?)?;
-        muscles_csv.write(synthetic::muscle_csv_row(k, &frame.truth.muscles).as_bytes())?;
-        tracks_csv.write(synthetic::tracks_csv_rows(k, &frame.truth.vertices_px).as_bytes())?;
+        muscles_csv.write(muscle_face::tracks::muscle_csv_row(k, &frame.truth.muscles).as_bytes())?;
+        tracks_csv.write(
+            muscle_face::tracks::tracks_csv_rows(k, (0u32..).zip(frame.truth.vertices_px.iter().copied())).as_bytes(),
+        )?;
         if k % 50 == 49 {
             eprintln!("{} / {frame_count} frames", k + 1);
         }
