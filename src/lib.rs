@@ -31,17 +31,9 @@ pub fn default_tissue_params() -> anyhow::Result<tissue::TissueParams> {
     Ok(tissue::TissueParams::from_toml_str(&path.display().to_string(), &read_text(&path)?)?)
 }
 
-/// Builds the tissue of a mesh file with the default parameters.
-pub fn load_tissue(mesh_path: &Path) -> anyhow::Result<Arc<tissue::Tissue>> {
-    let mesh = tissue::SurfaceMesh::load(mesh_path)?;
-    let tissue = tissue::Tissue::build(mesh, default_tissue_params()?)
-        .with_context(|| format!("building the tissue of {}", mesh_path.display()))?;
-    Ok(Arc::new(tissue))
-}
-
-/// The default face's tissue.
+/// The default face's tissue: the tissue of [`default_face`], openings cut.
 pub fn default_tissue() -> anyhow::Result<Arc<tissue::Tissue>> {
-    load_tissue(&default_mesh_path())
+    Ok(default_face()?.tissue)
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so a
