@@ -202,19 +202,22 @@ fn element_node(e: Element, corner: u32) -> u32 {
     }
 }
 
-// Signed volume of tetrahedron (p0, p1, p2, p3).
-fn tet_volume(p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>, p3: vec3<f32>) -> f32 {
-    return dot(p1 - p0, cross(p2 - p0, p3 - p0)) / 6.0;
+// Signed volume of tetrahedron (p0, p1, p2, p3) and its gradient with respect to each corner.
+// With e_k = p_k - p0: dV/dp1 = e2 x e3 / 6, dV/dp2 = e3 x e1 / 6, dV/dp3 = e1 x e2 / 6,
+// dV/dp0 = -(their sum) (a translation does not change V), and V = e1 . dV/dp1.
+struct TetVolume {
+    volume: f32,
+    gradient: array<vec3<f32>, 4>,
 }
 
-// Gradient of tet_volume with respect to corner `k` (0..3): one cross product each.
-fn tet_volume_gradient(p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>, p3: vec3<f32>, k: u32) -> vec3<f32> {
-    switch k {
-        case 0u: { return cross(p3 - p1, p2 - p1) / 6.0; }
-        case 1u: { return cross(p2 - p0, p3 - p0) / 6.0; }
-        case 2u: { return cross(p3 - p0, p1 - p0) / 6.0; }
-        default: { return cross(p1 - p0, p2 - p0) / 6.0; }
-    }
+fn tet_volume(p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>, p3: vec3<f32>) -> TetVolume {
+    let e1 = p1 - p0;
+    let e2 = p2 - p0;
+    let e3 = p3 - p0;
+    let g1 = cross(e2, e3) / 6.0;
+    let g2 = cross(e3, e1) / 6.0;
+    let g3 = cross(e1, e2) / 6.0;
+    return TetVolume(dot(e1, g1), array<vec3<f32>, 4>(-(g1 + g2 + g3), g1, g2, g3));
 }
 
 // Phase one: the element's volume V from its three tetrahedra (t, t+1, t+2, t+3), t = 0, 1, 2,
@@ -232,9 +235,10 @@ fn element_force(half: u32, b: u32, e_index: u32) {
         gradient[k] = vec3<f32>(0.0);
     }
     for (var t = 0u; t < 3u; t++) {
-        volume += tet_volume(p[t], p[t + 1u], p[t + 2u], p[t + 3u]);
+        let tet = tet_volume(p[t], p[t + 1u], p[t + 2u], p[t + 3u]);
+        volume += tet.volume;
         for (var k = 0u; k < 4u; k++) {
-            gradient[t + k] += tet_volume_gradient(p[t], p[t + 1u], p[t + 2u], p[t + 3u], k);
+            gradient[t + k] += tet.gradient[k];
         }
     }
     let rest = abs(e.rest_volume_cm3);

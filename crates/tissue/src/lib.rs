@@ -405,7 +405,6 @@ impl Solver {
         let mut residuals: Vec<Vec<f32>> = vec![Vec::new(); batch_size];
         let mut failures: Vec<Option<SolveError>> = (0..batch_size).map(|_| None).collect();
         let mut first = true;
-        let threads = if batch_size == 1 { cpu::settle::Threads::Spread } else { cpu::settle::Threads::One };
         while first || done.iter().any(|d| !d) {
             for b in 0..batch_size {
                 controls[b].iterations = if done[b] || first { 0 } else { interval.min(limit - steps[b]) };
@@ -414,7 +413,7 @@ impl Solver {
                 Engine::Cpu => buffers
                     .par_iter_mut()
                     .zip(controls.par_iter_mut())
-                    .map(|(buffer, control)| cpu::settle::settle(&tissue, &uniforms, buffer, control, threads))
+                    .map(|(buffer, control)| cpu::settle::settle(&tissue, &uniforms, buffer, control))
                     .collect::<Vec<_>>(),
                 Engine::Gpu(gpu) => {
                     let reports = gpu.run_chunk(&controls)?;

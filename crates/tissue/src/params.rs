@@ -56,14 +56,15 @@ pub struct TissueParams {
     pub skull_gap_cm: f32,
 
     /// Settle: converged when the largest net force on any free node is below this (N).
-    /// Default 1e-5, about 0.1 % of the force a fully contracted muscle applies to one node.
+    /// Default 1e-4, about 1 % of the force a fully contracted muscle applies to one node; the
+    /// surface of every preset then lies within 3e-3 cm of its settle to 1e-5 N.
     pub force_tolerance_n: f32,
     /// Settle: the residual is checked every this many steps. Default 25.
     pub check_interval_steps: u32,
     /// Settle: a solve that has not converged after this many steps is an error. Default 4000.
     pub max_steps: u32,
     /// Settle: relaxation ω of the Jacobi step, α_i = ω / D_i with D_i the sum of the
-    /// stiffnesses acting on node i. Default 0.85.
+    /// stiffnesses acting on node i. Default 1.4.
     pub relaxation: f32,
     /// Settle: momentum β of the accelerated Jacobi step. Default 0.85.
     pub momentum: f32,
@@ -88,10 +89,10 @@ impl Default for TissueParams {
             damping_n_s_per_cm: 2e-4,
             time_step_s: 1e-4,
             skull_gap_cm: 0.0,
-            force_tolerance_n: 1e-5,
+            force_tolerance_n: 1e-4,
             check_interval_steps: 25,
             max_steps: 4000,
-            relaxation: 1.6,
+            relaxation: 1.4,
             momentum: 0.85,
         }
     }

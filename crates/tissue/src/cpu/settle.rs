@@ -1,13 +1,13 @@
 //! CPU twin of `shaders/settle.wgsl`: the same functions in the same order, applied to one
 //! simulation of the batch (the kernel's workgroup). Read the two side by side; the kernel's
-//! comments explain the method. Phases are spread over threads where the kernel spreads
-//! them over invocations.
+//! comments explain the method. One simulation runs on the calling thread: the batch is
+//! spread over threads a simulation at a time, as the kernel spreads it over workgroups (a
+//! lone simulation's steps are too short, about 0.2 ms, to share between threads).
 
 use crate::gpu::SettleUniforms;
 use crate::layered::{Element, NodeStatic, Spring, Tissue};
 use crate::{Control, StepReport};
 use glam::Vec3;
-use rayon::prelude::*;
 
 const LAYER_FASCIA: u32 = 1;
 const LAYER_SKULL: u32 = 2;
@@ -107,17 +107,15 @@ fn spring_force(displacements: &[[f32; 4]], s: &Spring) -> ([f32; 4], f32) {
     ([force.x, force.y, force.z, spring_tangent_stiffness(s, delta_cm)], spring_energy(s, delta_cm))
 }
 
-fn tet_volume(p0: Vec3, p1: Vec3, p2: Vec3, p3: Vec3) -> f32 {
-    (p1 - p0).dot((p2 - p0).cross(p3 - p0)) / 6.0
-}
-
-fn tet_volume_gradient(p0: Vec3, p1: Vec3, p2: Vec3, p3: Vec3, k: u32) -> Vec3 {
-    match k {
-        0 => (p3 - p1).cross(p2 - p1) / 6.0,
-        1 => (p2 - p0).cross(p3 - p0) / 6.0,
-        2 => (p3 - p0).cross(p1 - p0) / 6.0,
-        _ => (p1 - p0).cross(p2 - p0) / 6.0,
-    }
+/// Signed volume of a tetrahedron and its gradient with respect to each corner.
+fn tet_volume(p0: Vec3, p1: Vec3, p2: Vec3, p3: Vec3) -> (f32, [Vec3; 4]) {
+    let e1 = p1 - p0;
+    let e2 = p2 - p0;
+    let e3 = p3 - p0;
+    let g1 = e2.cross(e3) / 6.0;
+    let g2 = e3.cross(e1) / 6.0;
+    let g3 = e1.cross(e2) / 6.0;
+    (e1.dot(g1), [-(g1 + g2 + g3), g1, g2, g3])
 }
 
 fn element_force(node_static: &[NodeStatic], displacements: &[[f32; 4]], e: &Element, forces: &mut [[f32; 4]]) -> f32 {
@@ -125,9 +123,10 @@ fn element_force(node_static: &[NodeStatic], displacements: &[[f32; 4]], e: &Ele
     let mut volume = 0.0;
     let mut gradient = [Vec3::ZERO; 6];
     for t in 0..3 {
-        volume += tet_volume(p[t], p[t + 1], p[t + 2], p[t + 3]);
-        for k in 0..4 {
-            gradient[t + k] += tet_volume_gradient(p[t], p[t + 1], p[t + 2], p[t + 3], k as u32);
+        let (tet_volume, tet_gradient) = tet_volume(p[t], p[t + 1], p[t + 2], p[t + 3]);
+        volume += tet_volume;
+        for (k, g) in tet_gradient.into_iter().enumerate() {
+            gradient[t + k] += g;
         }
     }
     let rest = e.rest_volume_cm3.abs();
@@ -239,9 +238,6 @@ fn step_node(view: &View, src: &[[f32; 4]], dst: &mut [f32; 4], step: &mut [f32;
     *step = [u.x, u.y, u.z, 0.0];
 }
 
-/// Items per parallel task: enough work per task to outweigh the cost of scheduling it.
-const ITEMS_PER_TASK: usize = 512;
-
 struct PhaseOne<'a> {
     spring_forces: &'a mut [[f32; 4]],
     spring_energies: &'a mut [f32],
@@ -267,50 +263,15 @@ fn elements_into(
     }
 }
 
-fn phase_one(tissue: &Tissue, displacements: &[[f32; 4]], out: PhaseOne, threads: Threads) {
-    let n = ITEMS_PER_TASK;
-    match threads {
-        Threads::Spread => {
-            out.spring_forces
-                .par_chunks_mut(n)
-                .zip(out.spring_energies.par_chunks_mut(n))
-                .zip(tissue.springs.par_chunks(n))
-                .for_each(|((forces, energies), springs)| springs_into(displacements, springs, forces, energies));
-            out.element_forces
-                .par_chunks_mut(6 * n)
-                .zip(out.element_energies.par_chunks_mut(n))
-                .zip(tissue.elements.par_chunks(n))
-                .for_each(|((forces, energies), elements)| {
-                    elements_into(&tissue.node_static, displacements, elements, forces, energies)
-                });
-        }
-        Threads::One => {
-            springs_into(displacements, &tissue.springs, out.spring_forces, out.spring_energies);
-            elements_into(
-                &tissue.node_static,
-                displacements,
-                &tissue.elements,
-                out.element_forces,
-                out.element_energies,
-            );
-        }
-    }
+fn phase_one(tissue: &Tissue, displacements: &[[f32; 4]], out: PhaseOne) {
+    springs_into(displacements, &tissue.springs, out.spring_forces, out.spring_energies);
+    elements_into(&tissue.node_static, displacements, &tissue.elements, out.element_forces, out.element_energies);
 }
 
 fn nodes_into(view: &View, src: &[[f32; 4]], first: usize, dst: &mut [[f32; 4]], steps: &mut [[f32; 4]]) {
     for (k, (d, u)) in dst.iter_mut().zip(steps.iter_mut()).enumerate() {
         step_node(view, src, d, u, first + k);
     }
-}
-
-/// Whether one simulation spreads its phases over the thread pool (a lone simulation) or
-/// runs on the calling thread (a batch already keeps every thread busy).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Threads {
-    /// Spread each phase over the pool.
-    Spread,
-    /// Stay on the calling thread.
-    One,
 }
 
 /// Runs one simulation as the kernel's workgroup does: `control.iterations` steps, then the
@@ -320,7 +281,6 @@ pub fn settle(
     uniforms: &SettleUniforms,
     buffers: &mut SimulationBuffers,
     control: &mut Control,
-    threads: Threads,
 ) -> StepReport {
     let node_count = uniforms.node_count as usize;
     let SimulationBuffers {
@@ -335,7 +295,7 @@ pub fn settle(
     for it in 0..control.iterations {
         let src_index = (control.parity + it) % 2;
         let (src, dst) = if src_index == 0 { (&*half0, &mut *half1) } else { (&*half1, &mut *half0) };
-        phase_one(tissue, src, PhaseOne { spring_forces, spring_energies, element_forces, element_energies }, threads);
+        phase_one(tissue, src, PhaseOne { spring_forces, spring_energies, element_forces, element_energies });
         let view = View {
             uniforms,
             topology: &tissue.topology,
@@ -346,23 +306,11 @@ pub fn settle(
             spring_energies,
             element_forces,
         };
-        match threads {
-            Threads::Spread => dst
-                .par_chunks_mut(ITEMS_PER_TASK)
-                .zip(steps_cm.par_chunks_mut(ITEMS_PER_TASK))
-                .enumerate()
-                .for_each(|(chunk, (dst, steps))| nodes_into(&view, src, chunk * ITEMS_PER_TASK, dst, steps)),
-            Threads::One => nodes_into(&view, src, 0, dst, steps_cm),
-        }
+        nodes_into(&view, src, 0, dst, steps_cm);
     }
     let half = (control.parity + control.iterations) % 2;
     let displacements = if half == 0 { &*half0 } else { &*half1 };
-    phase_one(
-        tissue,
-        displacements,
-        PhaseOne { spring_forces, spring_energies, element_forces, element_energies },
-        threads,
-    );
+    phase_one(tissue, displacements, PhaseOne { spring_forces, spring_energies, element_forces, element_energies });
     let view = View {
         uniforms,
         topology: &tissue.topology,
