@@ -202,26 +202,42 @@ fn element_node(e: Element, corner: u32) -> u32 {
     }
 }
 
-// Signed volume of tetrahedron (p0, p1, p2, p3) and its gradient with respect to each corner.
-// With e_k = p_k - p0: dV/dp1 = e2 x e3 / 6, dV/dp2 = e3 x e1 / 6, dV/dp3 = e1 x e2 / 6,
-// dV/dp0 = -(their sum) (a translation does not change V), and V = e1 . dV/dp1.
-struct TetVolume {
+// Signed volume of a prism and its gradient with respect to each corner. The side faces are
+// the bilinear patches between outer triangle a (corners 0..2) and inner triangle b (3..5),
+// so the volume does not depend on how the corners are numbered (a split into tetrahedra
+// would, and mirror-image prisms would then differ). With P_i = 2a_i + b_i,
+// Q_i = a_i + 2b_i, S = sum over i of P_i x a_(i+1) + Q_i x b_(i+1) and D = sum of (b_i - a_i):
+//   V = D . S / 36,  dV/da_k = ((P_(k+1) - P_(k-1)) x D - S) / 36,
+//   dV/db_k = ((Q_(k+1) - Q_(k-1)) x D + S) / 36.
+// Corners are taken relative to corner 0 to keep f32 precision.
+struct PrismVolume {
     volume: f32,
-    gradient: array<vec3<f32>, 4>,
+    gradient: array<vec3<f32>, 6>,
 }
 
-fn tet_volume(p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>, p3: vec3<f32>) -> TetVolume {
-    let e1 = p1 - p0;
-    let e2 = p2 - p0;
-    let e3 = p3 - p0;
-    let g1 = cross(e2, e3) / 6.0;
-    let g2 = cross(e3, e1) / 6.0;
-    let g3 = cross(e1, e2) / 6.0;
-    return TetVolume(dot(e1, g1), array<vec3<f32>, 4>(-(g1 + g2 + g3), g1, g2, g3));
+fn prism_volume(corners_in: array<vec3<f32>, 6>) -> PrismVolume {
+    var corners = corners_in;
+    var a = array<vec3<f32>, 3>(vec3<f32>(0.0), corners[1] - corners[0], corners[2] - corners[0]);
+    var b = array<vec3<f32>, 3>(corners[3] - corners[0], corners[4] - corners[0], corners[5] - corners[0]);
+    var p = array<vec3<f32>, 3>(2.0 * a[0] + b[0], 2.0 * a[1] + b[1], 2.0 * a[2] + b[2]);
+    var q = array<vec3<f32>, 3>(a[0] + 2.0 * b[0], a[1] + 2.0 * b[1], a[2] + 2.0 * b[2]);
+    var s = vec3<f32>(0.0);
+    for (var i = 0u; i < 3u; i++) {
+        s += cross(p[i], a[(i + 1u) % 3u]) + cross(q[i], b[(i + 1u) % 3u]);
+    }
+    let d = (b[0] + b[1] + b[2]) - (a[0] + a[1] + a[2]);
+    var result: PrismVolume;
+    for (var k = 0u; k < 3u; k++) {
+        let next = (k + 1u) % 3u;
+        let previous = (k + 2u) % 3u;
+        result.gradient[k] = (cross(p[next] - p[previous], d) - s) / 36.0;
+        result.gradient[k + 3u] = (cross(q[next] - q[previous], d) + s) / 36.0;
+    }
+    result.volume = dot(d, s) / 36.0;
+    return result;
 }
 
-// Phase one: the element's volume V from its three tetrahedra (t, t+1, t+2, t+3), t = 0, 1, 2,
-// of the prism (outer triangle 0,1,2 over inner triangle 3,4,5); its energy
+// Phase one: the element's volume V (outer triangle 0,1,2 over inner triangle 3,4,5); its energy
 // k/2 (V - V0)^2 / |V0| (N cm); and the force -k (V - V0) / |V0| dV/dx on each corner (N).
 fn element_force(half: u32, b: u32, e_index: u32) {
     let e = elements[e_index];
@@ -229,18 +245,9 @@ fn element_force(half: u32, b: u32, e_index: u32) {
     for (var k = 0u; k < 6u; k++) {
         p[k] = position(half, b, element_node(e, k));
     }
-    var volume = 0.0;
-    var gradient: array<vec3<f32>, 6>;
-    for (var k = 0u; k < 6u; k++) {
-        gradient[k] = vec3<f32>(0.0);
-    }
-    for (var t = 0u; t < 3u; t++) {
-        let tet = tet_volume(p[t], p[t + 1u], p[t + 2u], p[t + 3u]);
-        volume += tet.volume;
-        for (var k = 0u; k < 4u; k++) {
-            gradient[t + k] += tet.gradient[k];
-        }
-    }
+    let prism = prism_volume(p);
+    let volume = prism.volume;
+    let gradient = prism.gradient;
     let rest = abs(e.rest_volume_cm3);
     let excess = volume - e.rest_volume_cm3;
     let pressure = e.stiffness_n_per_cm2 * excess / rest;

@@ -33,28 +33,36 @@ fn paired_muscles_apply_mirror_image_forces() {
     assert_eq!(pairs, 18, "6 forehead and 12 mouth pairs");
 }
 
-/// Left and right muscles move the skin as mirror images: the left muscle's displacement of
-/// vertex v, mirrored in x, equals the right muscle's displacement of v's mirror vertex.
-/// Measured with the shipped solver tolerance (1e-5 N): 95 % of the vertices agree to 0.042 cm;
-/// the worst, on the inner lip near the corner (vertex 415), differs by about 0.2 cm because
-/// the settle stops short of the equilibrium in the soft sliding modes of the lip (a tighter
-/// tolerance stalls at a residual of about 7e-6 N). The bounds hold it there.
+/// Left and right muscles move the skin as mirror images: for every pair, the left muscle's
+/// displacement of vertex v at full contraction, mirrored in x, equals the right muscle's
+/// displacement of v's mirror vertex within 1e-3 cm. The tissue is built mirror-symmetric
+/// (an element's volume does not depend on how its corners are numbered), so the two settles
+/// take the same path; measured worst difference 0.0000 cm.
 #[test]
 fn paired_muscles_move_the_skin_as_mirror_images() {
     let layout = &face().layout;
-    for base in ["zygomaticus_major", "corrugator"] {
-        let (left, right) = (common::state(&format!("{base}_left")), common::state(&format!("{base}_right")));
-        let mut errors: Vec<(f32, usize)> = (0..face().tissue.surface_count())
+    let pairs: Vec<(usize, usize)> = (0..layout.len())
+        .filter(|&i| layout.muscles[i].name.ends_with("_left"))
+        .map(|i| (i, layout.mirror_muscle(i)))
+        .collect();
+    assert_eq!(pairs.len(), 18);
+    let vectors: Vec<face::MuscleVector> =
+        pairs.iter().flat_map(|&(l, r)| [l, r]).map(|i| face::MuscleVector::single(layout, i, 1.0)).collect();
+    let mut solver = tissue::Solver::new(std::sync::Arc::clone(&face().tissue), gpu::Backend::Cpu);
+    let states = face().settle_from_rest(&mut solver, &vectors).expect("every muscle settles");
+    for (k, &(l, _)) in pairs.iter().enumerate() {
+        let (left, right) = (&states[2 * k], &states[2 * k + 1]);
+        let (worst_cm, vertex) = (0..face().tissue.surface_count())
             .map(|v| {
                 let d = moved(left, v);
                 ((Vec3::new(-d.x, d.y, d.z) - moved(right, layout.mirror_vertex[v] as usize)).length(), v)
             })
-            .collect();
-        errors.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let p95 = errors[errors.len() * 95 / 100];
-        let worst = errors[errors.len() - 1];
-        assert!(p95.0 < 0.06, "{base}: 95th percentile {:.3} cm", p95.0);
-        assert!(worst.0 < 0.3, "{base}: vertex {} differs by {:.3} cm from its mirror", worst.1, worst.0);
+            .fold((0.0f32, 0), |a, b| if b.0 > a.0 { b } else { a });
+        assert!(
+            worst_cm < 1e-3,
+            "{}: vertex {vertex} differs by {worst_cm:.4} cm from its mirror",
+            layout.muscles[l].name
+        );
     }
 }
 

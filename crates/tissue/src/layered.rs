@@ -8,6 +8,7 @@
 //! cross-braces per edge), fascia (fascia edges), muscle layer (fascia to skull: vertical and
 //! cross-braces). Skull nodes are never moved by the solver; the jaw moves them kinematically.
 
+use crate::cpu::settle::prism_volume;
 use crate::mesh::SurfaceMesh;
 use crate::params::TissueParams;
 use bytemuck::{Pod, Zeroable};
@@ -191,7 +192,7 @@ impl Tissue {
                 let corners = nodes.map(|i| Vec3::from(rest_positions_cm[i as usize]));
                 elements.push(Element {
                     nodes,
-                    rest_volume_cm3: prism_volume(&corners),
+                    rest_volume_cm3: prism_volume(corners).0,
                     stiffness_n_per_cm2: params.volume_stiffness_n_per_cm2,
                 });
             }
@@ -216,7 +217,7 @@ impl Tissue {
             // The volume term couples all six corners (stiffness k ∇V ∇Vᵀ / |V0| at rest):
             // each corner's row sum, |∇_i V| Σ_j |∇_j V| k / |V0|, bounds its share (Gershgorin),
             // which keeps the Jacobi step stable for the mode that moves all corners together.
-            let gradients: Vec<f32> = (0..6).map(|k| prism_volume_gradient(&corners, k).length()).collect();
+            let gradients = prism_volume(corners).1.map(|g| g.length());
             let total: f32 = gradients.iter().sum();
             for (k, &node) in e.nodes.iter().enumerate() {
                 static_stiffness[node as usize] +=
@@ -325,7 +326,7 @@ impl Tissue {
     /// Volume of element `e` at the given node positions (cm³, signed like its rest volume).
     pub fn element_volume_cm3(&self, e: usize, positions_cm: &[[f32; 4]]) -> f32 {
         let corners = self.elements[e].nodes.map(|i| Vec3::from_slice(&positions_cm[i as usize][..3]));
-        prism_volume(&corners)
+        prism_volume(corners).0
     }
 }
 
@@ -339,29 +340,4 @@ fn push_csr(out: &mut Vec<u32>, lists: &[Vec<u32>]) {
     for list in lists {
         out.extend_from_slice(list);
     }
-}
-
-/// The prism's three tetrahedra, as in `tet_corner` of shaders/settle.wgsl.
-const PRISM_TETS: [[usize; 4]; 3] = [[0, 1, 2, 3], [1, 2, 3, 4], [2, 3, 4, 5]];
-
-fn tet_volume(p: [Vec3; 4]) -> f32 {
-    (p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0])) / 6.0
-}
-
-fn prism_volume(corners: &[Vec3; 6]) -> f32 {
-    PRISM_TETS.iter().map(|t| tet_volume(t.map(|k| corners[k]))).sum()
-}
-
-fn prism_volume_gradient(corners: &[Vec3; 6], corner: usize) -> Vec3 {
-    let mut gradient = Vec3::ZERO;
-    for t in &PRISM_TETS {
-        if let Some(k) = t.iter().position(|&c| c == corner) {
-            let p = t.map(|c| corners[c]);
-            let g1 = (p[2] - p[0]).cross(p[3] - p[0]) / 6.0;
-            let g2 = (p[3] - p[0]).cross(p[1] - p[0]) / 6.0;
-            let g3 = (p[1] - p[0]).cross(p[2] - p[0]) / 6.0;
-            gradient += [-(g1 + g2 + g3), g1, g2, g3][k];
-        }
-    }
-    gradient
 }

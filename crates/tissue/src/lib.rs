@@ -216,10 +216,40 @@ pub const MAX_STEP_CM: f32 = 1.0;
 /// How often a failed settle is retried with half the relaxation.
 pub const SETTLE_RETRIES: usize = 3;
 
+/// A settle whose best residual over its last [`STALL_WINDOW_CHECKS`] checks is not 20 %
+/// below its best before them has fallen into an oscillation (a spring flipping between its
+/// branches, a node chattering on the skull) that the momentum sustains; it is stopped and
+/// retried rather than run to `max_steps`. The slowest converging settles seen still gain a
+/// factor of about two in that many checks.
+pub const STALL_WINDOW_CHECKS: usize = 16;
+
+fn residual_stalls(history: &[f32]) -> Option<String> {
+    if history.len() < 2 * STALL_WINDOW_CHECKS {
+        return None;
+    }
+    let (before, recent) = history.split_at(history.len() - STALL_WINDOW_CHECKS);
+    let best_before = before.iter().copied().fold(f32::INFINITY, f32::min);
+    let best_recent = recent.iter().copied().fold(f32::INFINITY, f32::min);
+    (best_recent > 0.8 * best_before).then(|| {
+        format!(
+            "the residual stalled at {best_recent:e} N (it was {best_before:e} N {STALL_WINDOW_CHECKS} checks before)"
+        )
+    })
+}
+
 fn energy_diverges(history: &[f32], latest: f32) -> Option<String> {
     let first = *history.first()?;
     (latest > first + ENERGY_START_FRACTION * first.abs() + ENERGY_SLACK_N_CM)
         .then(|| format!("the energy grew above its starting value {first:e} to {latest:e} N·cm"))
+}
+
+/// How one pass of [`Solver::run`] steps: the settle's relaxation, its step limit, and whether
+/// a stalled residual ends it early.
+#[derive(Clone, Copy, Debug)]
+struct Attempt {
+    relaxation: f32,
+    max_steps: u32,
+    stop_on_stall: bool,
 }
 
 enum Engine {
@@ -279,29 +309,35 @@ impl Solver {
     /// `params.force_tolerance_n`, checked every `params.check_interval_steps` steps. Each
     /// simulation stops at its own check, so a batch gives the same result as single runs.
     ///
-    /// A simulation that diverges or does not converge is retried from its given state with
-    /// half the relaxation and twice the step limit, up to [`SETTLE_RETRIES`] times (large strains make the Jacobi scale
-    /// optimistic); if it still fails, the error names it and every state is left untouched.
+    /// A simulation that diverges, stalls (see [`STALL_WINDOW_CHECKS`]) or does not converge is
+    /// retried from its given state with half the relaxation and twice the step limit, up to
+    /// [`SETTLE_RETRIES`] times (large strains make the Jacobi scale optimistic); if it still
+    /// fails, the error names it and every state is left untouched.
     pub fn settle_batch(
         &mut self,
         states: &mut [TissueState],
         drives: &[Drive],
     ) -> Result<Vec<SettleReport>, SolveError> {
         let mut work = states.to_vec();
-        let mut relaxation = self.tissue.params.relaxation;
-        let mut max_steps = self.tissue.params.max_steps;
-        let mut outcomes = self.run(&mut work, drives, Mode::Settle, None, relaxation, max_steps)?;
+        let params = &self.tissue.params;
+        // Only the first attempt stops early on a stall: it is the one that oscillates, and the
+        // slower retries must be given their whole step limit.
+        let mut attempt = Attempt { relaxation: params.relaxation, max_steps: params.max_steps, stop_on_stall: true };
+        let mut outcomes = self.run(&mut work, drives, Mode::Settle, None, attempt)?;
         for _ in 0..SETTLE_RETRIES {
             let failed: Vec<usize> = (0..outcomes.len()).filter(|&b| outcomes[b].is_err()).collect();
             if failed.is_empty() {
                 break;
             }
             // Half the step needs about twice the steps.
-            relaxation *= 0.5;
-            max_steps = max_steps.saturating_mul(2);
+            attempt = Attempt {
+                relaxation: 0.5 * attempt.relaxation,
+                max_steps: attempt.max_steps.saturating_mul(2),
+                stop_on_stall: false,
+            };
             let mut retry_states: Vec<TissueState> = failed.iter().map(|&b| states[b].clone()).collect();
             let retry_drives: Vec<Drive> = failed.iter().map(|&b| drives[b].clone()).collect();
-            let retried = self.run(&mut retry_states, &retry_drives, Mode::Settle, None, relaxation, max_steps)?;
+            let retried = self.run(&mut retry_states, &retry_drives, Mode::Settle, None, attempt)?;
             for ((&b, outcome), state) in failed.iter().zip(retried).zip(retry_states) {
                 if outcome.is_ok() {
                     work[b] = state;
@@ -322,8 +358,8 @@ impl Solver {
         steps: u32,
     ) -> Result<Vec<SettleReport>, SolveError> {
         let mut work = states.to_vec();
-        let outcomes =
-            self.run(&mut work, drives, Mode::Dynamics, Some(steps), self.tissue.params.relaxation, steps)?;
+        let attempt = Attempt { relaxation: self.tissue.params.relaxation, max_steps: steps, stop_on_stall: false };
+        let outcomes = self.run(&mut work, drives, Mode::Dynamics, Some(steps), attempt)?;
         let reports = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
         states.clone_from_slice(&work);
         Ok(reports)
@@ -337,9 +373,9 @@ impl Solver {
         drives: &[Drive],
         mode: Mode,
         fixed_steps: Option<u32>,
-        relaxation: f32,
-        max_steps: u32,
+        attempt: Attempt,
     ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
+        let Attempt { relaxation, max_steps, stop_on_stall } = attempt;
         let tissue = self.tissue.clone();
         let params = &tissue.params;
         if states.len() != drives.len() {
@@ -448,6 +484,14 @@ impl Solver {
                 }
                 histories[b].push(report.energy_n_cm);
                 residuals[b].push(report.max_residual_n);
+                if stop_on_stall
+                    && report.max_residual_n > params.force_tolerance_n
+                    && let Some(reason) = residual_stalls(&residuals[b])
+                {
+                    failures[b] = Some(SolveError::Unstable { simulation: b, steps: steps[b], reason });
+                    done[b] = true;
+                    continue;
+                }
                 let finished = match fixed_steps {
                     Some(_) => steps[b] >= limit,
                     None => report.max_residual_n <= params.force_tolerance_n,

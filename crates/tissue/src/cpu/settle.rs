@@ -7,7 +7,7 @@
 use crate::gpu::SettleUniforms;
 use crate::layered::{Element, NodeStatic, Spring, Tissue};
 use crate::{Control, StepReport};
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 const LAYER_FASCIA: u32 = 1;
 const LAYER_SKULL: u32 = 2;
@@ -107,28 +107,37 @@ fn spring_force(displacements: &[[f32; 4]], s: &Spring) -> ([f32; 4], f32) {
     ([force.x, force.y, force.z, spring_tangent_stiffness(s, delta_cm)], spring_energy(s, delta_cm))
 }
 
-/// Signed volume of a tetrahedron and its gradient with respect to each corner.
-fn tet_volume(p0: Vec3, p1: Vec3, p2: Vec3, p3: Vec3) -> (f32, [Vec3; 4]) {
-    let e1 = p1 - p0;
-    let e2 = p2 - p0;
-    let e3 = p3 - p0;
-    let g1 = e2.cross(e3) / 6.0;
-    let g2 = e3.cross(e1) / 6.0;
-    let g3 = e1.cross(e2) / 6.0;
-    (e1.dot(g1), [-(g1 + g2 + g3), g1, g2, g3])
+/// Signed volume of a prism and its gradient with respect to each corner. The side faces are
+/// the bilinear patches between outer triangle a (corners 0..2) and inner triangle b (3..5),
+/// so the volume does not depend on how the corners are numbered (a split into tetrahedra
+/// would, and mirror-image prisms would then differ). With P_i = 2a_i + b_i,
+/// Q_i = a_i + 2b_i, S = sum over i of P_i x a_(i+1) + Q_i x b_(i+1) and D = sum of (b_i - a_i):
+///   V = D . S / 36,  dV/da_k = ((P_(k+1) - P_(k-1)) x D - S) / 36,
+///   dV/db_k = ((Q_(k+1) - Q_(k-1)) x D + S) / 36.
+/// Corners are taken relative to corner 0 to keep f32 precision.
+pub(crate) fn prism_volume(corners: [Vec3; 6]) -> (f32, [Vec3; 6]) {
+    // Vec3A: the same arithmetic in SIMD lanes.
+    let c = corners.map(Vec3A::from);
+    let a = [Vec3A::ZERO, c[1] - c[0], c[2] - c[0]];
+    let b = [c[3] - c[0], c[4] - c[0], c[5] - c[0]];
+    let p = [0, 1, 2].map(|i| 2.0 * a[i] + b[i]);
+    let q = [0, 1, 2].map(|i| a[i] + 2.0 * b[i]);
+    let mut s = Vec3A::ZERO;
+    for i in 0..3 {
+        s += p[i].cross(a[(i + 1) % 3]) + q[i].cross(b[(i + 1) % 3]);
+    }
+    let d = (b[0] + b[1] + b[2]) - (a[0] + a[1] + a[2]);
+    let mut gradient = [Vec3::ZERO; 6];
+    for k in 0..3 {
+        let (next, previous) = ((k + 1) % 3, (k + 2) % 3);
+        gradient[k] = Vec3::from(((p[next] - p[previous]).cross(d) - s) / 36.0);
+        gradient[k + 3] = Vec3::from(((q[next] - q[previous]).cross(d) + s) / 36.0);
+    }
+    (d.dot(s) / 36.0, gradient)
 }
 
 fn element_force(node_static: &[NodeStatic], displacements: &[[f32; 4]], e: &Element, forces: &mut [[f32; 4]]) -> f32 {
-    let p = e.nodes.map(|i| position(node_static, displacements, i as usize));
-    let mut volume = 0.0;
-    let mut gradient = [Vec3::ZERO; 6];
-    for t in 0..3 {
-        let (tet_volume, tet_gradient) = tet_volume(p[t], p[t + 1], p[t + 2], p[t + 3]);
-        volume += tet_volume;
-        for (k, g) in tet_gradient.into_iter().enumerate() {
-            gradient[t + k] += g;
-        }
-    }
+    let (volume, gradient) = prism_volume(e.nodes.map(|i| position(node_static, displacements, i as usize)));
     let rest = e.rest_volume_cm3.abs();
     let excess = volume - e.rest_volume_cm3;
     let pressure = e.stiffness_n_per_cm2 * excess / rest;
@@ -349,4 +358,55 @@ pub fn settle(
     control.parity = half;
     control.iterations = 0;
     report
+}
+
+#[cfg(test)]
+mod tests {
+    use super::prism_volume;
+    use glam::Vec3;
+
+    fn sheared_prism() -> [Vec3; 6] {
+        [
+            Vec3::new(0.1, 0.0, 0.3),
+            Vec3::new(1.2, 0.1, 0.2),
+            Vec3::new(0.2, 0.9, 0.5),
+            Vec3::new(0.3, -0.1, -0.4),
+            Vec3::new(1.0, 0.3, -0.6),
+            Vec3::new(0.1, 1.1, -0.2),
+        ]
+    }
+
+    #[test]
+    fn a_right_prism_has_area_times_height() {
+        let h = 0.7;
+        let top = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let corners = [top[0], top[1], top[2], top[0] - h * Vec3::Z, top[1] - h * Vec3::Z, top[2] - h * Vec3::Z];
+        assert!((prism_volume(corners).0 + 0.5 * h).abs() < 1e-6, "inner triangle below a +z winding: V = -A h");
+    }
+
+    #[test]
+    fn the_volume_does_not_depend_on_which_corner_comes_first_and_flips_sign_with_the_winding() {
+        let c = sheared_prism();
+        let v = prism_volume(c).0;
+        let rotated = [c[1], c[2], c[0], c[4], c[5], c[3]];
+        let mirrored_winding = [c[0], c[2], c[1], c[3], c[5], c[4]];
+        assert!((prism_volume(rotated).0 - v).abs() < 1e-6);
+        assert!((prism_volume(mirrored_winding).0 + v).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_gradient_matches_finite_differences() {
+        let c = sheared_prism();
+        let (_, gradient) = prism_volume(c);
+        let h = 1e-3;
+        for k in 0..6 {
+            for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
+                let (mut plus, mut minus) = (c, c);
+                plus[k] += h * axis;
+                minus[k] -= h * axis;
+                let numeric = (prism_volume(plus).0 - prism_volume(minus).0) / (2.0 * h);
+                assert!((numeric - gradient[k].dot(axis)).abs() < 1e-3, "corner {k}: {numeric} vs {}", gradient[k]);
+            }
+        }
+    }
 }
