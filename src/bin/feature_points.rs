@@ -36,7 +36,7 @@ fn main() -> Result<()> {
          Written by `cargo run --release --bin feature_points` from assets/muscles.toml,\n\
          assets/tissue.toml and the default camera; do not edit by hand.\n\
          Per muscle, the vertex whose image moves most when the muscle contracts alone (the next one\n\
-         if taken, closer than {} cm to a chosen point, or moving like one: pattern correlation above\n\
+         if taken, closer than {} cm to a chosen point in the front view, or moving like one: pattern correlation above\n\
          {}); mirrored pairs; regions topped up with the vertices that move most (`appended`).\n\
          Counts: {} left forehead, {} right forehead, {} mouth. Largest correlation between two\n\
          points of a region: {:.3}.",

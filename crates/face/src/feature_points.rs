@@ -25,7 +25,9 @@ pub const FOREHEAD_POINTS_PER_SIDE: usize = 8;
 pub const MOUTH_POINTS: usize = 26;
 /// Two points whose displacement patterns have a cosine similarity above this move together.
 pub const MAX_CORRELATION: f32 = 0.95;
-/// Chosen points are at least this far apart on the rest face (cm): room for a marker.
+/// Chosen points are at least this far apart on the rest face seen from the front (x and y,
+/// cm): room for a marker in the camera's view. Lip points one above the other differ in
+/// depth, so a distance in 3D would let their markers merge in the image.
 pub const MIN_SPACING_CM: f32 = 0.7;
 /// The forehead area reaches this far below the inner eye corners (cm).
 pub const FOREHEAD_BELOW_EYE_CM: f32 = 1.0;
@@ -206,7 +208,9 @@ impl FeaturePoints {
             let mut chosen: Vec<(usize, String)> = Vec::new();
             let allowed = |v: usize, chosen: &[(usize, String)]| {
                 chosen.iter().all(|&(c, _)| {
-                    c != v && rest[c].distance(rest[v]) >= MIN_SPACING_CM && correlation(c, v) <= MAX_CORRELATION
+                    c != v
+                        && rest[c].truncate().distance(rest[v].truncate()) >= MIN_SPACING_CM
+                        && correlation(c, v) <= MAX_CORRELATION
                 })
             };
             let in_region =
