@@ -1,6 +1,6 @@
 //! Prints a table of solver timings on the default face: node and spring counts, one settle
 //! from rest to tolerance, and a batch of 143 settles (the size of a region's training set),
-//! on each backend that is available.
+//! on each backend that is available; then every preset settled from rest on the CPU backend.
 //!
 //! `cargo run --release --bin bench [-- --repeats N]`
 
@@ -39,7 +39,8 @@ fn median(mut samples: Vec<Duration>) -> Duration {
 
 fn main() -> Result<()> {
     let args = Args::parse();
-    let tissue = muscle_face::default_tissue()?;
+    let face = muscle_face::default_face()?;
+    let tissue = face.tissue.clone();
     println!(
         "default face: {} surface vertices, {} nodes ({} free), {} springs, {} prism elements",
         tissue.surface_count(),
@@ -90,6 +91,30 @@ fn main() -> Result<()> {
             batch.as_secs_f64(),
             batch.as_secs_f64() * 1e3 / args.batch as f64,
             batch_steps as f64 / args.batch as f64
+        );
+    }
+    println!();
+    println!("Presets settled from rest on the CPU backend ({} repeats each):", args.repeats);
+    println!();
+    println!("| preset | steps | median | fastest |");
+    println!("|---|---|---|---|");
+    let mut solver = Solver::new(tissue.clone(), gpu::Backend::Cpu);
+    for preset in &muscle_face::default_presets(&face)?.presets {
+        let drive = face.drive(&preset.muscles);
+        let mut samples = Vec::new();
+        let mut steps = 0;
+        for _ in 0..args.repeats {
+            let mut state = face.start_state(&drive);
+            let start = Instant::now();
+            steps = solver.settle(&mut state, &drive)?.steps;
+            samples.push(start.elapsed());
+        }
+        let fastest = *samples.iter().min().expect("repeats ≥ 1");
+        println!(
+            "| {} | {steps} | {:.1} ms | {:.1} ms |",
+            preset.name,
+            median(samples).as_secs_f64() * 1e3,
+            fastest.as_secs_f64() * 1e3
         );
     }
     Ok(())

@@ -7,7 +7,7 @@
 use crate::gpu::SettleUniforms;
 use crate::layered::{Element, NodeStatic, Spring, Tissue};
 use crate::{Control, StepReport};
-use glam::{Vec3, Vec3A};
+use glam::{Vec3, Vec3A, Vec4};
 
 const LAYER_FASCIA: u32 = 1;
 const LAYER_SKULL: u32 = 2;
@@ -97,10 +97,12 @@ fn wgsl_sign(x: f32) -> f32 {
 }
 
 fn spring_force(displacements: &[[f32; 4]], s: &Spring) -> ([f32; 4], f32) {
-    let d = Vec3::from(s.rest_vector_cm) + (xyz(displacements[s.b as usize]) - xyz(displacements[s.a as usize]));
+    // Vec3A: the same arithmetic in SIMD lanes.
+    let lanes = |v: [f32; 4]| Vec3A::from_vec4(Vec4::from(v));
+    let d = Vec3A::from(s.rest_vector_cm) + (lanes(displacements[s.b as usize]) - lanes(displacements[s.a as usize]));
     let length_cm = d.length();
     let delta_cm = length_cm - s.rest_length_cm;
-    let mut force = Vec3::ZERO;
+    let mut force = Vec3A::ZERO;
     if length_cm > 1e-12 {
         force = (spring_tension(s, delta_cm) / length_cm) * d;
     }
