@@ -230,6 +230,43 @@ impl<'a> Sequence<'a> {
         points: &BTreeMap<u32, [f32; 2]>,
         time_s: f32,
     ) -> Result<FrameResult, EstimateError> {
+        let mut results = self.frames(&[FrameInput { frame, points, time_s }])?;
+        Ok(results.remove(0))
+    }
+
+    /// Estimates consecutive frames, in order. Their tissue settles run as one batch, each
+    /// warm-started from the state of the frame before the batch, so a batch of B frames
+    /// keeps B threads busy; results depend on how the frames are batched only within the
+    /// solver tolerance.
+    pub fn frames(&mut self, inputs: &[FrameInput]) -> Result<Vec<FrameResult>, EstimateError> {
+        let prepared: Vec<Prepared> = inputs.iter().map(|input| self.prepare(input)).collect();
+        let drives: Vec<Drive> = prepared.iter().map(|p| self.face.drive(&p.muscles)).collect();
+        let Some(first_drive) = drives.first() else {
+            return Ok(Vec::new());
+        };
+        let start = self.state.take().unwrap_or_else(|| self.face.start_state(first_drive));
+        let mut states = vec![start.clone(); inputs.len()];
+        let reports = match self.solver.settle_batch(&mut states, &drives) {
+            Ok(reports) => reports,
+            Err(source) => {
+                self.state = Some(start);
+                let frame = source.simulation().map_or(inputs[0].frame, |b| inputs[b].frame);
+                return Err(EstimateError::Solve { frame, source });
+            }
+        };
+        let results = inputs
+            .iter()
+            .zip(prepared)
+            .zip(states.iter().zip(&reports))
+            .map(|((input, prepared), (state, report))| self.finish(input, prepared, state, report.steps))
+            .collect();
+        self.state = states.pop();
+        Ok(results)
+    }
+
+    /// Head pose and muscle vector of one frame.
+    fn prepare(&mut self, input: &FrameInput) -> Prepared {
+        let points = input.points;
         // Head motion: the frame's stable points onto the neutral frame's. Markers sit on
         // feature points, which expressions do move: without enough stable points, every point
         // is used and the worst-fitting two fifths are dropped.
@@ -243,21 +280,20 @@ impl<'a> Sequence<'a> {
             drop_fraction = 0.4;
         }
         let head_to_neutral = Affine2::fit_trimmed(&from, &to, drop_fraction).unwrap_or(Affine2::IDENTITY);
-        let neutral_to_head = head_to_neutral.inverse().unwrap_or(Affine2::IDENTITY);
         let displacement = |v: u32| match (points.get(&v), self.neutral_px.get(&v)) {
             (Some(&p), Some(&q)) => head_to_neutral.apply(Vec2::from(p)) - q,
             _ => Vec2::ZERO,
         };
         let mut muscles = self.estimator.estimate(self.face, &self.axes, displacement);
         if let Some(smoother) = &mut self.smoother {
-            smoother.filter(&mut muscles, time_s);
+            smoother.filter(&mut muscles, input.time_s);
         }
-        let drive: Drive = self.face.drive(&muscles);
-        let mut state = match self.state.take() {
-            Some(previous) => previous,
-            None => self.face.start_state(&drive),
-        };
-        let report = self.solver.settle(&mut state, &drive).map_err(|source| EstimateError::Solve { frame, source })?;
+        Prepared { muscles, head_to_neutral }
+    }
+
+    /// The regenerated face of one frame, in the input image, and its error.
+    fn finish(&self, input: &FrameInput, prepared: Prepared, state: &TissueState, solver_steps: u32) -> FrameResult {
+        let neutral_to_head = prepared.head_to_neutral.inverse().unwrap_or(Affine2::IDENTITY);
         let regenerated_px: Vec<Option<Vec2>> = state
             .surface_cm(&self.face.tissue)
             .iter()
@@ -268,23 +304,40 @@ impl<'a> Sequence<'a> {
                 Some(neutral_to_head.apply(self.fit.model_to_image.apply(model) + offset))
             })
             .collect();
-        self.state = Some(state);
         let distances: Vec<f32> = self
             .features
             .points
             .iter()
-            .filter_map(|p| Some(Vec2::from(*points.get(&p.vertex)?).distance(regenerated_px[p.vertex as usize]?)))
+            .filter_map(|p| {
+                Some(Vec2::from(*input.points.get(&p.vertex)?).distance(regenerated_px[p.vertex as usize]?))
+            })
             .collect();
-        Ok(FrameResult {
-            frame,
-            muscles,
+        FrameResult {
+            frame: input.frame,
+            muscles: prepared.muscles,
             feature_error_px: distances.iter().sum::<f32>() / distances.len().max(1) as f32,
             feature_points_seen: distances.len(),
             regenerated_px,
-            head_to_neutral,
-            solver_steps: report.steps,
-        })
+            head_to_neutral: prepared.head_to_neutral,
+            solver_steps,
+        }
     }
+}
+
+/// One frame's input to [`Sequence::frames`].
+#[derive(Clone, Copy, Debug)]
+pub struct FrameInput<'p> {
+    /// Frame number.
+    pub frame: usize,
+    /// The points measured in it (px), by vertex.
+    pub points: &'p BTreeMap<u32, [f32; 2]>,
+    /// Its time (s), for the smoothing filter.
+    pub time_s: f32,
+}
+
+struct Prepared {
+    muscles: MuscleVector,
+    head_to_neutral: Affine2,
 }
 
 /// Parameters of the One-Euro filter (Casiez, Roussel, Vogel 2012) on muscle curves.

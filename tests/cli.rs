@@ -58,3 +58,49 @@ fn too_few_markers_on_the_neutral_frame_says_how_many_were_found_and_expected() 
     assert!(!ok);
     assert!(stderr.contains("found 0 markers") && stderr.contains("42"), "{stderr}");
 }
+
+/// The first `count` frames of the shipped marker sample, copied into `dir`.
+fn sample_frames(dir: &std::path::Path, count: usize) {
+    let sample = muscle_face::assets_dir().join("samples/markers-smile/frames");
+    for k in 0..count {
+        let name = format!("frame_{k:04}.png");
+        std::fs::copy(sample.join(&name), dir.join(&name)).unwrap();
+    }
+}
+
+#[test]
+fn a_truncated_frame_fails_naming_it_unless_bad_frames_are_skipped() {
+    let dir = scratch("truncated");
+    sample_frames(&dir, 3);
+    let whole = std::fs::read(dir.join("frame_0001.png")).unwrap();
+    std::fs::write(dir.join("frame_0001.png"), &whole[..whole.len() / 2]).unwrap();
+    let out = dir.join("out");
+    let (ok, stderr) = estimate(&[dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-frames"]);
+    assert!(!ok);
+    assert!(stderr.contains("frame 1") && stderr.contains("frame_0001.png"), "{stderr}");
+    assert!(stderr.contains("--skip-bad-frames"), "{stderr}");
+    assert!(!out.exists(), "a failed run leaves no output");
+
+    let (ok, stderr) =
+        estimate(&[dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-frames", "--skip-bad-frames"]);
+    assert!(ok, "{stderr}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["frames"], 2, "frames 0 and 2 estimated");
+    let skipped = report["skipped_frames"].as_array().unwrap();
+    assert_eq!(skipped.len(), 1);
+    assert!(skipped[0].as_str().unwrap().contains("frame_0001.png"), "{skipped:?}");
+}
+
+#[test]
+fn frames_of_different_sizes_fail_naming_the_frame_and_both_sizes() {
+    let dir = scratch("sizes");
+    sample_frames(&dir, 2);
+    let second = image::open(dir.join("frame_0001.png")).unwrap().to_rgb8();
+    image::imageops::resize(&second, 320, 240, image::imageops::FilterType::Triangle)
+        .save(dir.join("frame_0001.png"))
+        .unwrap();
+    let (ok, stderr) = estimate(&[dir.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap()]);
+    assert!(!ok);
+    assert!(stderr.contains("frame 1") && stderr.contains("320×240") && stderr.contains("640×480"), "{stderr}");
+}

@@ -16,12 +16,15 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use muscle_face::estimate::{FrameResult, Model, OneEuroParams, Sequence};
+use muscle_face::estimate::{FrameInput, Model, OneEuroParams, Sequence};
 use muscle_face::tracks::{FramePoints, TracksReader, read_openface};
 use muscle_face::{frames, tracks};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// Frames estimated together: their tissue settles run as one batch over the threads.
+const FRAMES_PER_BATCH: usize = 16;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -302,48 +305,71 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
     let texture_px = sequence.neutral_image_px();
     let mut pending = Some(neutral);
     let mut previous_frame = None;
-    while let Some(frame) = match pending.take() {
-        Some(f) => Some(f),
-        None => source.next()?,
-    } {
-        if previous_frame.is_some_and(|p| frame.frame <= p) {
-            bail!("{input_name}: frame {} comes after frame {}", frame.frame, previous_frame.unwrap_or(0));
+    // Frames are estimated FRAMES_PER_BATCH at a time, so their settles share the threads.
+    let mut batch: Vec<(FramePoints, Option<image::RgbImage>)> = Vec::with_capacity(FRAMES_PER_BATCH);
+    loop {
+        let next = match pending.take() {
+            Some(f) => Some(f),
+            None => source.next()?,
+        };
+        let finished = next.is_none();
+        if let Some(frame) = next {
+            if previous_frame.is_some_and(|p| frame.frame <= p) {
+                bail!("{input_name}: frame {} comes after frame {}", frame.frame, previous_frame.unwrap_or(0));
+            }
+            previous_frame = Some(frame.frame);
+            let image = if write_frames { source.image().cloned() } else { None };
+            batch.push((frame, image));
         }
-        previous_frame = Some(frame.frame);
-        let result: FrameResult = sequence
-            .frame(frame.frame, &frame.points_px, frame.frame as f32 / args.fps)
-            .with_context(|| input_name.clone())?;
-        muscles_csv.write_all(tracks::muscle_csv_row(frame.frame, &result.muscles).as_bytes())?;
-        let tracked = frame.points_px.iter().map(|(&v, &p)| (v, Some(p)));
-        tracked_csv.write_all(tracks::tracks_csv_rows(frame.frame, tracked).as_bytes())?;
-        let regenerated = (0u32..).zip(result.regenerated_px.iter().map(|p| p.map(|p| p.to_array())));
-        regenerated_csv.write_all(tracks::tracks_csv_rows(frame.frame, regenerated).as_bytes())?;
-        if let (true, Some(texture), Some(input)) = (write_frames, &neutral_image, source.image()) {
-            // Painted over the input frame, so what the regenerated face does not cover is the
-            // scene as it is now rather than the neutral face.
-            let mut canvas = input.clone();
-            frames::paint_face(
-                &mut canvas,
-                texture,
-                &face.tissue.surface.triangles,
-                &depth,
-                &texture_px,
-                &result.regenerated_px,
-            );
-            let mut side = image::RgbImage::new(2 * input.width(), input.height());
-            image::imageops::replace(&mut side, input, 0, 0);
-            image::imageops::replace(&mut side, &canvas, input.width() as i64, 0);
-            std::fs::write(
-                staging.path(&format!("frames/regenerated_{:04}.png", frame.frame)),
-                frames::png_bytes(&canvas)?,
-            )?;
-            std::fs::write(
-                staging.path(&format!("frames/side_by_side_{:04}.png", frame.frame)),
-                frames::png_bytes(&side)?,
-            )?;
+        if batch.len() == FRAMES_PER_BATCH || (finished && !batch.is_empty()) {
+            let results = {
+                let inputs: Vec<FrameInput> = batch
+                    .iter()
+                    .map(|(f, _)| FrameInput {
+                        frame: f.frame,
+                        points: &f.points_px,
+                        time_s: f.frame as f32 / args.fps,
+                    })
+                    .collect();
+                sequence.frames(&inputs).with_context(|| input_name.clone())?
+            };
+            for ((frame, input_image), result) in batch.drain(..).zip(results) {
+                muscles_csv.write_all(tracks::muscle_csv_row(frame.frame, &result.muscles).as_bytes())?;
+                let tracked = frame.points_px.iter().map(|(&v, &p)| (v, Some(p)));
+                tracked_csv.write_all(tracks::tracks_csv_rows(frame.frame, tracked).as_bytes())?;
+                let regenerated = (0u32..).zip(result.regenerated_px.iter().map(|p| p.map(|p| p.to_array())));
+                regenerated_csv.write_all(tracks::tracks_csv_rows(frame.frame, regenerated).as_bytes())?;
+                if let (Some(texture), Some(input)) = (&neutral_image, &input_image) {
+                    // Painted over the input frame, so what the regenerated face does not cover is
+                    // the scene as it is now rather than the neutral face.
+                    let mut canvas = input.clone();
+                    frames::paint_face(
+                        &mut canvas,
+                        texture,
+                        &face.tissue.surface.triangles,
+                        &depth,
+                        &texture_px,
+                        &result.regenerated_px,
+                    );
+                    let mut side = image::RgbImage::new(2 * input.width(), input.height());
+                    image::imageops::replace(&mut side, input, 0, 0);
+                    image::imageops::replace(&mut side, &canvas, input.width() as i64, 0);
+                    std::fs::write(
+                        staging.path(&format!("frames/regenerated_{:04}.png", frame.frame)),
+                        frames::png_bytes(&canvas)?,
+                    )?;
+                    std::fs::write(
+                        staging.path(&format!("frames/side_by_side_{:04}.png", frame.frame)),
+                        frames::png_bytes(&side)?,
+                    )?;
+                }
+                rows.push((result.frame, result.feature_error_px, result.feature_points_seen, result.solver_steps));
+                progress.inc(1);
+            }
         }
-        rows.push((result.frame, result.feature_error_px, result.feature_points_seen, result.solver_steps));
-        progress.inc(1);
+        if finished {
+            break;
+        }
     }
     progress.finish_and_clear();
     let solve_s = solve_started.elapsed().as_secs_f64();

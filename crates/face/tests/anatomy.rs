@@ -41,12 +41,19 @@ fn corrugator_draws_the_inner_brows_together_and_down() {
     assert!(gap < gap_rest - 0.4, "brows {gap_rest:.2} cm apart at rest, {gap:.2} cm with both corrugators");
 }
 
+/// Both rings of orbicularis oculi narrow the eye: the orbital ring (AU6, the squint of a
+/// smile) by at least 1.5 mm, measured 2.8 mm; the palpebral ring (the lids alone) a little.
 #[test]
 fn orbicularis_oculi_narrows_the_eye_opening() {
-    let s = state("orbicularis_oculi_palpebral_left");
     let rest_gap = rest(386).y - rest(374).y;
-    let gap = position(s, 386).y - position(s, 374).y;
-    assert!(gap < rest_gap - 0.02, "left eye opening {rest_gap:.3} cm at rest, {gap:.3} cm contracted");
+    for (name, narrowing_cm) in [("orbicularis_oculi_orbital_left", 0.15), ("orbicularis_oculi_palpebral_left", 0.02)] {
+        let s = state(name);
+        let gap = position(s, 386).y - position(s, 374).y;
+        assert!(
+            gap < rest_gap - narrowing_cm,
+            "{name}: left eye opening {rest_gap:.3} cm at rest, {gap:.3} cm contracted"
+        );
+    }
 }
 
 #[test]

@@ -133,6 +133,17 @@ pub struct SettleReport {
 }
 
 impl SolveError {
+    /// The simulation of the batch the error is about, if it is about one.
+    pub fn simulation(&self) -> Option<usize> {
+        match self {
+            SolveError::Unstable { simulation, .. }
+            | SolveError::NotConverged { simulation, .. }
+            | SolveError::Shape { simulation, .. }
+            | SolveError::NonFiniteInput { simulation } => Some(*simulation),
+            SolveError::BatchMismatch { .. } | SolveError::Gpu(_) => None,
+        }
+    }
+
     /// The same error, naming simulation `index` of the caller's batch.
     fn for_simulation(self, index: usize) -> Self {
         match self {

@@ -56,6 +56,7 @@ pub fn cases() -> Vec<(String, MuscleVector)> {
         "corrugator_left",
         "corrugator_right",
         "orbicularis_oculi_palpebral_left",
+        "orbicularis_oculi_orbital_left",
         "orbicularis_oris",
         "orbicularis_oris_compressor",
     ]
