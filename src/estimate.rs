@@ -7,12 +7,12 @@
 //! skin through the model camera and the neutral fit, put the head motion back, and measure
 //! the distance to what was seen at the feature points.
 
-use crate::fitting::{Affine2, STABLE_VERTICES, fit_similarity};
+use crate::fitting::{Affine2, AffineCamera, HeadMotion, STABLE_VERTICES, fit_similarity};
 use crate::networks::{Estimator, FaceAxes};
 use crate::normalise::AxesError;
 use crate::patterns;
 use face::{Face, FeaturePoints, MuscleVector};
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 use render::Camera;
 use std::collections::BTreeMap;
 use tissue::{Drive, SolveError, Solver, TissueState};
@@ -99,8 +99,8 @@ pub struct FrameResult {
     pub feature_error_px: f32,
     /// Feature points measured in this frame.
     pub feature_points_seen: usize,
-    /// Head pose of this frame relative to the neutral frame (image → neutral image).
-    pub head_to_neutral: Affine2,
+    /// Head motion of this frame relative to the neutral frame.
+    pub head_motion: HeadMotion,
     /// Solver steps taken.
     pub solver_steps: u32,
 }
@@ -130,8 +130,26 @@ pub struct Sequence<'a> {
     model_neutral_px: Vec<Option<Vec2>>,
     axes: FaceAxes,
     fit: NeutralFit,
+    neutral_pose: AffineCamera,
     state: Option<TissueState>,
     smoother: Option<OneEuro>,
+}
+
+/// The head pose of a frame (see [`AffineCamera`]): fitted on the stable points it shows, or,
+/// with fewer than [`MIN_STABLE_POINTS`] of them (markers sit on feature points, which
+/// expressions do move), on every point with the worst-fitting two fifths dropped.
+fn fit_head_pose(face: &Face, points: &BTreeMap<u32, Vec2>, prior: Option<&AffineCamera>) -> Option<AffineCamera> {
+    let rest = &face.tissue.rest_positions_cm;
+    let pairs = |vertices: &mut dyn Iterator<Item = u32>| -> (Vec<Vec3>, Vec<Vec2>) {
+        vertices.filter_map(|v| Some((Vec3::from(*rest.get(v as usize)?), *points.get(&v)?))).unzip()
+    };
+    let (mut from, mut to) = pairs(&mut STABLE_VERTICES.iter().copied());
+    let mut drop_fraction = 0.2;
+    if from.len() < MIN_STABLE_POINTS {
+        (from, to) = pairs(&mut points.keys().copied());
+        drop_fraction = 0.4;
+    }
+    AffineCamera::fit_trimmed(&from, &to, drop_fraction, prior)
 }
 
 impl<'a> Sequence<'a> {
@@ -186,6 +204,8 @@ impl<'a> Sequence<'a> {
             .collect();
         let axes = patterns::face_axes(features, &neutral_vec)
             .map_err(|source| EstimateError::Axes { frame: neutral_frame, source })?;
+        let neutral_pose =
+            fit_head_pose(face, &neutral_px, None).ok_or(EstimateError::Degenerate { frame: neutral_frame })?;
         Ok(Self {
             face,
             features,
@@ -196,6 +216,7 @@ impl<'a> Sequence<'a> {
             model_neutral_px,
             axes,
             fit,
+            neutral_pose,
             state: None,
             smoother: smoothing.map(OneEuro::new),
         })
@@ -266,34 +287,24 @@ impl<'a> Sequence<'a> {
 
     /// Head pose and muscle vector of one frame.
     fn prepare(&mut self, input: &FrameInput) -> Prepared {
-        let points = input.points;
-        // Head motion: the frame's stable points onto the neutral frame's. Markers sit on
-        // feature points, which expressions do move: without enough stable points, every point
-        // is used and the worst-fitting two fifths are dropped.
-        let pairs = |vertices: &mut dyn Iterator<Item = u32>| -> (Vec<Vec2>, Vec<Vec2>) {
-            vertices.filter_map(|v| Some((Vec2::from(*points.get(&v)?), *self.neutral_px.get(&v)?))).unzip()
-        };
-        let (mut from, mut to) = pairs(&mut STABLE_VERTICES.iter().copied());
-        let mut drop_fraction = 0.2;
-        if from.len() < MIN_STABLE_POINTS {
-            (from, to) = pairs(&mut points.keys().copied());
-            drop_fraction = 0.4;
-        }
-        let head_to_neutral = Affine2::fit_trimmed(&from, &to, drop_fraction).unwrap_or(Affine2::IDENTITY);
+        let points: BTreeMap<u32, Vec2> = input.points.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect();
+        let pose = fit_head_pose(self.face, &points, Some(&self.neutral_pose)).unwrap_or(self.neutral_pose);
+        let head_motion = HeadMotion::new(self.neutral_pose, pose);
+        let rest = &self.face.tissue.rest_positions_cm;
         let displacement = |v: u32| match (points.get(&v), self.neutral_px.get(&v)) {
-            (Some(&p), Some(&q)) => head_to_neutral.apply(Vec2::from(p)) - q,
+            (Some(&p), Some(&q)) => head_motion.neutral_image_point(Vec3::from(rest[v as usize]), q, p) - q,
             _ => Vec2::ZERO,
         };
         let mut muscles = self.estimator.estimate(self.face, &self.axes, displacement);
         if let Some(smoother) = &mut self.smoother {
             smoother.filter(&mut muscles, input.time_s);
         }
-        Prepared { muscles, head_to_neutral }
+        Prepared { muscles, head_motion }
     }
 
     /// The regenerated face of one frame, in the input image, and its error.
     fn finish(&self, input: &FrameInput, prepared: Prepared, state: &TissueState, solver_steps: u32) -> FrameResult {
-        let neutral_to_head = prepared.head_to_neutral.inverse().unwrap_or(Affine2::IDENTITY);
+        let rest = &self.face.tissue.rest_positions_cm;
         let regenerated_px: Vec<Option<Vec2>> = state
             .surface_cm(&self.face.tissue)
             .iter()
@@ -301,7 +312,8 @@ impl<'a> Sequence<'a> {
             .map(|(v, &p)| {
                 let model = Vec2::from(self.camera.project(p)?);
                 let offset = self.fit.shape_offsets_px.get(&(v as u32)).copied().unwrap_or(Vec2::ZERO);
-                Some(neutral_to_head.apply(self.fit.model_to_image.apply(model) + offset))
+                let at_neutral_px = self.fit.model_to_image.apply(model) + offset;
+                Some(prepared.head_motion.frame_image_point(Vec3::from(rest[v]), at_neutral_px))
             })
             .collect();
         let distances: Vec<f32> = self
@@ -318,7 +330,7 @@ impl<'a> Sequence<'a> {
             feature_error_px: distances.iter().sum::<f32>() / distances.len().max(1) as f32,
             feature_points_seen: distances.len(),
             regenerated_px,
-            head_to_neutral: prepared.head_to_neutral,
+            head_motion: prepared.head_motion,
             solver_steps,
         }
     }
@@ -337,7 +349,7 @@ pub struct FrameInput<'p> {
 
 struct Prepared {
     muscles: MuscleVector,
-    head_to_neutral: Affine2,
+    head_motion: HeadMotion,
 }
 
 /// Parameters of the One-Euro filter (Casiez, Roussel, Vogel 2012) on muscle curves.

@@ -1,12 +1,14 @@
 //! Fitting the model to a person in the image, and separating head motion from expression.
 //!
-//! Both are 2D affine maps fitted by least squares: the neutral fit maps the model's
-//! projected rest face onto the measured neutral points (pose, scale and the face's width and
-//! height proportions); the per-frame head pose maps a frame's points onto the neutral frame's
-//! using only points that expressions move little, with the worst-fitting fifth dropped and the
-//! fit repeated, so a point that an expression does move cannot pull the pose.
+//! The neutral fit is a 2D affine map from the model's projected rest face onto the measured
+//! neutral points (pose, scale and the face's width and height proportions). The head pose of
+//! every frame, the neutral one included, is an [`AffineCamera`]: the model's 3D rest
+//! positions of points that expressions move little onto their image positions, with the
+//! worst-fitting fifth dropped and the fit repeated, so a point that an expression does move
+//! cannot pull the pose. Being 3D, it moves points nearer the camera further when the head
+//! turns, which a 2D map between images cannot.
 
-use glam::{Mat2, Vec2};
+use glam::{DMat3, DVec3, Mat2, Vec2, Vec3};
 
 /// x ↦ A x + t.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -113,6 +115,140 @@ pub fn fit_similarity(from: &[Vec2], to: &[Vec2]) -> Option<Affine2> {
     let (c, s) = (a / var, b / var);
     let matrix = Mat2::from_cols(Vec2::new(c, s), Vec2::new(-s, c));
     Some(Affine2 { matrix, translation_px: mean_to - matrix * mean_from })
+}
+
+/// An affine camera: a model point X (cm) ↦ M X + t (px), M a 2×3 matrix; the head's pose in
+/// one frame, up to the person's shape, which [`HeadMotion`] carries from the neutral frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AffineCamera {
+    /// Rows of M: image x and y per cm along the model's x, y and z.
+    pub rows_px_per_cm: [Vec3; 2],
+    /// t (px).
+    pub translation_px: Vec2,
+}
+
+impl AffineCamera {
+    /// Applies the camera.
+    pub fn apply(&self, x: Vec3) -> Vec2 {
+        Vec2::new(self.rows_px_per_cm[0].dot(x), self.rows_px_per_cm[1].dot(x)) + self.translation_px
+    }
+
+    /// Least-squares camera taking `from[i]` to `to[i]`, pulled toward `prior` with
+    /// [`POSE_PRIOR_WEIGHT`] of the data's weight (without a prior, a ridge of 1e-6 keeps the
+    /// solve defined). `None` with fewer than four points.
+    pub fn fit(from: &[Vec3], to: &[Vec2], prior: Option<&Self>) -> Option<Self> {
+        if from.len() < 4 || from.len() != to.len() {
+            return None;
+        }
+        let n = from.len() as f64;
+        let mean_from = from.iter().fold(DVec3::ZERO, |a, p| a + p.as_dvec3()) / n;
+        let mean_to = to.iter().fold(glam::DVec2::ZERO, |a, p| a + p.as_dvec2()) / n;
+        let mut normal = DMat3::ZERO;
+        let (mut bx, mut by) = (DVec3::ZERO, DVec3::ZERO);
+        for (p, q) in from.iter().zip(to) {
+            let a = p.as_dvec3() - mean_from;
+            let b = q.as_dvec2() - mean_to;
+            normal += DMat3::from_cols(a * a.x, a * a.y, a * a.z);
+            bx += a * b.x;
+            by += a * b.y;
+        }
+        let weight = if prior.is_some() { POSE_PRIOR_WEIGHT } else { 1e-6 };
+        let lambda = weight * (normal.x_axis.x + normal.y_axis.y + normal.z_axis.z) / 3.0;
+        if lambda.is_nan() || lambda <= 0.0 {
+            return None;
+        }
+        let (prior_x, prior_y) = prior
+            .map_or((DVec3::ZERO, DVec3::ZERO), |c| (c.rows_px_per_cm[0].as_dvec3(), c.rows_px_per_cm[1].as_dvec3()));
+        let regularised = normal + DMat3::from_diagonal(DVec3::splat(lambda));
+        if regularised.determinant().abs() < 1e-12 * lambda.powi(3) {
+            return None;
+        }
+        let inverse = regularised.inverse();
+        let row_x = inverse * (bx + lambda * prior_x);
+        let row_y = inverse * (by + lambda * prior_y);
+        let translation = mean_to - glam::DVec2::new(row_x.dot(mean_from), row_y.dot(mean_from));
+        Some(Self { rows_px_per_cm: [row_x.as_vec3(), row_y.as_vec3()], translation_px: translation.as_vec2() })
+    }
+
+    /// [`AffineCamera::fit`], then refitted without the worst `drop_fraction` of the points.
+    pub fn fit_trimmed(from: &[Vec3], to: &[Vec2], drop_fraction: f32, prior: Option<&Self>) -> Option<Self> {
+        let first = Self::fit(from, to, prior)?;
+        let mut order: Vec<usize> = (0..from.len()).collect();
+        order.sort_by(|&a, &b| first.apply(from[a]).distance(to[a]).total_cmp(&first.apply(from[b]).distance(to[b])));
+        let keep = ((from.len() as f32 * (1.0 - drop_fraction)).ceil() as usize).max(4).min(from.len());
+        let kept = &order[..keep];
+        let from_kept: Vec<Vec3> = kept.iter().map(|&i| from[i]).collect();
+        let to_kept: Vec<Vec2> = kept.iter().map(|&i| to[i]).collect();
+        Self::fit(&from_kept, &to_kept, prior).or(Some(first))
+    }
+
+    /// The 2×2 map that takes image displacements seen through `self` to the same displacements
+    /// of the face seen through `other`: L = M_other M_selfᵀ (M_self M_selfᵀ)⁻¹.
+    pub fn displacements_to(&self, other: &Self) -> Mat2 {
+        let [a0, a1] = self.rows_px_per_cm;
+        let [b0, b1] = other.rows_px_per_cm;
+        let gram = Mat2::from_cols(Vec2::new(a0.dot(a0), a1.dot(a0)), Vec2::new(a0.dot(a1), a1.dot(a1)));
+        let cross = Mat2::from_cols(Vec2::new(b0.dot(a0), b1.dot(a0)), Vec2::new(b0.dot(a1), b1.dot(a1)));
+        if gram.determinant().abs() < 1e-9 {
+            return Mat2::IDENTITY;
+        }
+        cross * gram.inverse()
+    }
+}
+
+/// Weight of the prior (the neutral frame's pose) in a frame's pose fit, relative to the
+/// data's. Points nearly in one plane leave the depth column undetermined, and markers sit on
+/// points that expressions move; the prior keeps those from tilting the pose, yet lets it
+/// follow a head that turns by 0.1 rad and moves by a centimetre. Chosen on the open test, the
+/// marker sample and the real landmark track (1e-3 to 10 tried; 1e-2 is the one that does
+/// not worsen any of them).
+pub const POSE_PRIOR_WEIGHT: f64 = 1e-2;
+
+/// A frame's head motion relative to the neutral frame: the two head poses. A vertex's
+/// expression displacement in the neutral image is what the frame shows beyond where its
+/// neutral self would be under the frame's pose, carried into the neutral view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeadMotion {
+    /// The neutral frame's pose.
+    pub neutral: AffineCamera,
+    /// This frame's pose.
+    pub frame: AffineCamera,
+    /// Frame image displacements → neutral image displacements.
+    pub to_neutral: Mat2,
+}
+
+impl HeadMotion {
+    /// The motion from `neutral` to `frame`.
+    pub fn new(neutral: AffineCamera, frame: AffineCamera) -> Self {
+        Self { neutral, frame, to_neutral: frame.displacements_to(&neutral) }
+    }
+
+    /// No motion: the frame's pose is the neutral one.
+    pub fn still(neutral: AffineCamera) -> Self {
+        Self::new(neutral, neutral)
+    }
+
+    /// Where the point `seen_px` of the vertex at model rest position `rest_cm`, neutral image
+    /// position `neutral_px`, would be in the neutral image without the head motion.
+    pub fn neutral_image_point(&self, rest_cm: Vec3, neutral_px: Vec2, seen_px: Vec2) -> Vec2 {
+        let person_px = neutral_px - self.neutral.apply(rest_cm);
+        self.neutral.apply(rest_cm)
+            + self.to_neutral * (seen_px - self.frame.apply(rest_cm) - self.frame_displacement(person_px))
+            + person_px
+    }
+
+    /// Where a point at `at_neutral_px` in the neutral image, of the vertex at model rest
+    /// position `rest_cm`, is in this frame: the inverse of [`HeadMotion::neutral_image_point`].
+    pub fn frame_image_point(&self, rest_cm: Vec3, at_neutral_px: Vec2) -> Vec2 {
+        self.frame.apply(rest_cm) + self.frame_displacement(at_neutral_px - self.neutral.apply(rest_cm))
+    }
+
+    fn frame_displacement(&self, neutral_displacement_px: Vec2) -> Vec2 {
+        if self.to_neutral.determinant().abs() < 1e-9 {
+            return neutral_displacement_px;
+        }
+        self.to_neutral.inverse() * neutral_displacement_px
+    }
 }
 
 /// MediaPipe landmarks (canonical-mesh vertices) that facial expressions move least: the nose

@@ -1,7 +1,7 @@
 //! Fitting the face to a person and removing head motion.
 
-use glam::{Mat2, Vec2};
-use muscle_face::fitting::{Affine2, fit_similarity};
+use glam::{Mat2, Mat3, Vec2, Vec3};
+use muscle_face::fitting::{Affine2, AffineCamera, HeadMotion, STABLE_VERTICES, fit_similarity};
 
 fn points() -> Vec<Vec2> {
     (0..12).map(|k| Vec2::new((k * 37 % 11) as f32 * 10.0, (k * 53 % 7) as f32 * 13.0)).collect()
@@ -45,4 +45,90 @@ fn a_similarity_cannot_absorb_a_change_of_proportions_that_an_affine_can() {
 fn collinear_points_do_not_determine_a_fit() {
     let from: Vec<Vec2> = (0..5).map(|k| Vec2::new(k as f32, 2.0 * k as f32)).collect();
     assert!(Affine2::fit(&from, &from).is_none());
+}
+
+/// The default face's rest vertices (cm).
+fn face_cm() -> Vec<Vec3> {
+    muscle_face::default_face().unwrap().tissue.surface.positions_cm.iter().map(|&p| Vec3::from(p)).collect()
+}
+
+/// About the default camera's view: 20 px per cm, image centre (320, 240), y down.
+fn front_camera() -> AffineCamera {
+    AffineCamera {
+        rows_px_per_cm: [Vec3::new(20.0, 0.0, 0.0), Vec3::new(0.0, -20.0, 0.0)],
+        translation_px: Vec2::new(320.0, 240.0),
+    }
+}
+
+#[test]
+fn an_affine_camera_fit_recovers_a_known_camera_from_the_face() {
+    let truth = AffineCamera {
+        rows_px_per_cm: [Vec3::new(19.0, 1.5, -3.0), Vec3::new(0.5, -21.0, 2.0)],
+        translation_px: Vec2::new(300.0, 250.0),
+    };
+    let face = face_cm();
+    let from: Vec<Vec3> = STABLE_VERTICES.iter().map(|&v| face[v as usize]).collect();
+    let to: Vec<Vec2> = from.iter().map(|&x| truth.apply(x)).collect();
+    let fit = AffineCamera::fit(&from, &to, None).unwrap();
+    for &x in &face {
+        assert!(fit.apply(x).distance(truth.apply(x)) < 0.05, "{x}: {} vs {}", fit.apply(x), truth.apply(x));
+    }
+}
+
+/// A head turned by 0.1 rad (yaw) and moved shows no expression once the head motion is
+/// removed, at every vertex, fitted on the stable points only (within 0.25 px; the pull toward
+/// the neutral pose costs 0.14 px at this turn); a 2D affine map between the two images,
+/// which cannot tell the nose tip from the cheek, leaves pixels of false motion.
+#[test]
+fn a_turned_head_shows_no_expression_once_its_motion_is_removed() {
+    let face = face_cm();
+    let camera = front_camera();
+    let turn = Mat3::from_rotation_y(0.1);
+    let moved = |x: Vec3| turn * x + Vec3::new(0.4, -0.2, 0.0);
+    let neutral: Vec<Vec2> = face.iter().map(|&x| camera.apply(x)).collect();
+    let frame: Vec<Vec2> = face.iter().map(|&x| camera.apply(moved(x))).collect();
+    let stable: Vec<usize> = STABLE_VERTICES.iter().map(|&v| v as usize).collect();
+
+    let stable_cm: Vec<Vec3> = stable.iter().map(|&v| face[v]).collect();
+    let pick = |image: &[Vec2]| -> Vec<Vec2> { stable.iter().map(|&v| image[v]).collect() };
+    let neutral_pose = AffineCamera::fit(&stable_cm, &pick(&neutral), None).unwrap();
+    let frame_pose = AffineCamera::fit(&stable_cm, &pick(&frame), Some(&neutral_pose)).unwrap();
+    let motion = HeadMotion::new(neutral_pose, frame_pose);
+    let worst_px = (0..face.len())
+        .map(|v| motion.neutral_image_point(face[v], neutral[v], frame[v]).distance(neutral[v]))
+        .fold(0.0f32, f32::max);
+    assert!(worst_px < 0.25, "false expression motion up to {worst_px:.3} px");
+    let back_px = (0..face.len())
+        .map(|v| motion.frame_image_point(face[v], neutral[v]).distance(frame[v]))
+        .fold(0.0f32, f32::max);
+    assert!(back_px < 0.25, "the neutral face put back into the frame misses by {back_px:.3} px");
+
+    let affine = Affine2::fit(&pick(&frame), &pick(&neutral)).unwrap();
+    let affine_worst_px = (0..face.len()).map(|v| affine.apply(frame[v]).distance(neutral[v])).fold(0.0f32, f32::max);
+    assert!(affine_worst_px > 1.0, "a 2D map leaves {affine_worst_px:.2} px");
+}
+
+/// An expression displacement seen in a turned head comes back as the displacement the
+/// neutral view would have shown, within 5 %.
+#[test]
+fn an_expression_seen_in_a_turned_head_is_carried_into_the_neutral_view() {
+    let face = face_cm();
+    let camera = front_camera();
+    let turn = Mat3::from_rotation_y(0.1);
+    let stable_cm: Vec<Vec3> = STABLE_VERTICES.iter().map(|&v| face[v as usize]).collect();
+    let neutral_pose =
+        AffineCamera::fit(&stable_cm, &stable_cm.iter().map(|&x| camera.apply(x)).collect::<Vec<_>>(), None).unwrap();
+    let frame_pose = AffineCamera::fit(
+        &stable_cm,
+        &stable_cm.iter().map(|&x| camera.apply(turn * x)).collect::<Vec<_>>(),
+        Some(&neutral_pose),
+    )
+    .unwrap();
+    let motion = HeadMotion::new(neutral_pose, frame_pose);
+    let corner = face[291];
+    let smile_cm = Vec3::new(0.3, 0.4, 0.0);
+    let seen = camera.apply(turn * (corner + smile_cm));
+    let recovered = motion.neutral_image_point(corner, camera.apply(corner), seen) - camera.apply(corner);
+    let expected = camera.apply(corner + smile_cm) - camera.apply(corner);
+    assert!(recovered.distance(expected) < 0.05 * expected.length(), "{recovered} vs {expected}");
 }
