@@ -75,14 +75,7 @@ impl Affine2 {
 
     /// [`Affine2::fit`], then refitted without the worst `drop_fraction` of the points.
     pub fn fit_trimmed(from: &[Vec2], to: &[Vec2], drop_fraction: f32) -> Option<Self> {
-        let first = Self::fit(from, to)?;
-        let mut order: Vec<usize> = (0..from.len()).collect();
-        order.sort_by(|&a, &b| first.apply(from[a]).distance(to[a]).total_cmp(&first.apply(from[b]).distance(to[b])));
-        let keep = ((from.len() as f32 * (1.0 - drop_fraction)).ceil() as usize).max(3).min(from.len());
-        let kept = &order[..keep];
-        let from_kept: Vec<Vec2> = kept.iter().map(|&i| from[i]).collect();
-        let to_kept: Vec<Vec2> = kept.iter().map(|&i| to[i]).collect();
-        Self::fit(&from_kept, &to_kept).or(Some(first))
+        fit_trimmed(from, to, drop_fraction, 3, Self::fit, Self::apply)
     }
 
     /// Root-mean-square distance of the mapped `from` to `to` (px).
@@ -90,6 +83,25 @@ impl Affine2 {
         let sum: f32 = from.iter().zip(to).map(|(p, q)| self.apply(*p).distance_squared(*q)).sum();
         (sum / from.len().max(1) as f32).sqrt()
     }
+}
+
+/// Fits `from` → `to`, then refits without the worst `drop_fraction` of the points (keeping at
+/// least `min_points`); the first fit if the refit fails.
+fn fit_trimmed<P: Copy, M>(
+    from: &[P],
+    to: &[Vec2],
+    drop_fraction: f32,
+    min_points: usize,
+    fit: impl Fn(&[P], &[Vec2]) -> Option<M>,
+    apply: impl Fn(&M, P) -> Vec2,
+) -> Option<M> {
+    let first = fit(from, to)?;
+    let error = |i: usize| apply(&first, from[i]).distance(to[i]);
+    let mut order: Vec<usize> = (0..from.len()).collect();
+    order.sort_by(|&a, &b| error(a).total_cmp(&error(b)));
+    let keep = ((from.len() as f32 * (1.0 - drop_fraction)).ceil() as usize).max(min_points).min(from.len());
+    let (from_kept, to_kept): (Vec<P>, Vec<Vec2>) = order[..keep].iter().map(|&i| (from[i], to[i])).unzip();
+    fit(&from_kept, &to_kept).or(Some(first))
 }
 
 /// A similarity (rotation, uniform scale, translation) taking `from` to `to` (Umeyama), for
@@ -172,14 +184,7 @@ impl AffineCamera {
 
     /// [`AffineCamera::fit`], then refitted without the worst `drop_fraction` of the points.
     pub fn fit_trimmed(from: &[Vec3], to: &[Vec2], drop_fraction: f32, prior: Option<&Self>) -> Option<Self> {
-        let first = Self::fit(from, to, prior)?;
-        let mut order: Vec<usize> = (0..from.len()).collect();
-        order.sort_by(|&a, &b| first.apply(from[a]).distance(to[a]).total_cmp(&first.apply(from[b]).distance(to[b])));
-        let keep = ((from.len() as f32 * (1.0 - drop_fraction)).ceil() as usize).max(4).min(from.len());
-        let kept = &order[..keep];
-        let from_kept: Vec<Vec3> = kept.iter().map(|&i| from[i]).collect();
-        let to_kept: Vec<Vec2> = kept.iter().map(|&i| to[i]).collect();
-        Self::fit(&from_kept, &to_kept, prior).or(Some(first))
+        fit_trimmed(from, to, drop_fraction, 4, |f, t| Self::fit(f, t, prior), Self::apply)
     }
 
     /// The 2×2 map that takes image displacements seen through `self` to the same displacements
