@@ -17,10 +17,19 @@ use render::Camera;
 use std::collections::BTreeMap;
 use tissue::{Drive, SolveError, Solver, TissueState};
 
-/// At most this fraction of the feature points may be missing on the neutral frame (two
-/// markers merged into one, a point outside the image); a missing point counts as not
-/// moving, which costs accuracy in its region.
+/// At most this fraction of the feature points may be uncovered on the neutral frame: neither
+/// measured nor with a measured vertex within [`INTERPOLATION_RADIUS_CM`] (two markers merged
+/// into one, a point outside the image). An uncovered point counts as not moving, which costs
+/// accuracy in its region.
 pub const MAX_MISSING_FEATURE_FRACTION: f32 = 0.1;
+
+/// A feature point that a frame does not measure (sparse landmarks such as OpenFace's 68, a
+/// hidden marker) moves as the inverse-square-distance mean of the nearest
+/// [`INTERPOLATION_NEIGHBOURS`] measured vertices within this distance on the rest face (cm):
+/// far enough to reach the upper forehead from the brows.
+pub const INTERPOLATION_RADIUS_CM: f32 = 3.0;
+/// See [`INTERPOLATION_RADIUS_CM`].
+pub const INTERPOLATION_NEIGHBOURS: usize = 4;
 
 /// Fewer stable points than this and the head pose is fitted on every point.
 pub const MIN_STABLE_POINTS: usize = 6;
@@ -41,6 +50,8 @@ pub struct NeutralFit {
     pub points: usize,
     /// Feature points not found on the neutral frame (vertices).
     pub missing_feature_points: Vec<u32>,
+    /// Of those, the ones interpolated from measured neighbours (see [`INTERPOLATION_RADIUS_CM`]).
+    pub interpolated_feature_points: Vec<u32>,
 }
 
 /// Why a sequence cannot be estimated.
@@ -131,8 +142,29 @@ pub struct Sequence<'a> {
     axes: FaceAxes,
     fit: NeutralFit,
     neutral_pose: AffineCamera,
+    neighbours: BTreeMap<u32, Vec<(u32, f32)>>,
     state: Option<TissueState>,
     smoother: Option<OneEuro>,
+}
+
+/// Per feature vertex, the other vertices within [`INTERPOLATION_RADIUS_CM`] on the rest
+/// face, nearest first, with their distances (cm).
+fn feature_neighbours(face: &Face, needed: &[u32]) -> BTreeMap<u32, Vec<(u32, f32)>> {
+    let rest = &face.tissue.surface.positions_cm;
+    needed
+        .iter()
+        .map(|&v| {
+            let at = Vec3::from(rest[v as usize]);
+            let mut near: Vec<(u32, f32)> = (0u32..)
+                .zip(rest)
+                .filter(|&(u, _)| u != v)
+                .map(|(u, &p)| (u, at.distance(Vec3::from(p))))
+                .filter(|&(_, d)| d <= INTERPOLATION_RADIUS_CM)
+                .collect();
+            near.sort_by(|a, b| a.1.total_cmp(&b.1));
+            (v, near)
+        })
+        .collect()
 }
 
 /// The head pose of a frame (see [`AffineCamera`]): fitted on the stable points it shows, or,
@@ -166,14 +198,17 @@ impl<'a> Sequence<'a> {
         let mut needed: Vec<u32> = features.points.iter().map(|p| p.vertex).collect();
         needed.sort_unstable();
         needed.dedup();
+        let neighbours = feature_neighbours(face, &needed);
         let missing: Vec<u32> = needed.iter().copied().filter(|v| !neutral_px.contains_key(v)).collect();
-        if missing.len() as f32 > MAX_MISSING_FEATURE_FRACTION * needed.len() as f32 {
+        let (interpolated, uncovered): (Vec<u32>, Vec<u32>) =
+            missing.iter().partition(|v| neighbours[v].iter().any(|(u, _)| neutral_px.contains_key(u)));
+        if uncovered.len() as f32 > MAX_MISSING_FEATURE_FRACTION * needed.len() as f32 {
             return Err(EstimateError::TooFewPoints {
                 frame: neutral_frame,
-                found: needed.len() - missing.len(),
+                found: needed.len() - uncovered.len(),
                 needed: needed.len(),
-                missing: missing.len(),
-                example: missing[0],
+                missing: uncovered.len(),
+                example: uncovered[0],
             });
         }
         let model_neutral_px = patterns::neutral_projection(face, camera);
@@ -196,6 +231,7 @@ impl<'a> Sequence<'a> {
             affine_residual_px: model_to_image.rms_residual_px(&from, &to),
             points: from.len(),
             missing_feature_points: missing,
+            interpolated_feature_points: interpolated,
         };
         // Reference points of §3-5 that were not measured (markers sit on feature points only)
         // come from the fitted model.
@@ -217,6 +253,7 @@ impl<'a> Sequence<'a> {
             axes,
             fit,
             neutral_pose,
+            neighbours,
             state: None,
             smoother: smoothing.map(OneEuro::new),
         })
@@ -291,10 +328,22 @@ impl<'a> Sequence<'a> {
         let pose = fit_head_pose(self.face, &points, Some(&self.neutral_pose)).unwrap_or(self.neutral_pose);
         let head_motion = HeadMotion::new(self.neutral_pose, pose);
         let rest = &self.face.tissue.rest_positions_cm;
-        let displacement = |v: u32| match (points.get(&v), self.neutral_px.get(&v)) {
-            (Some(&p), Some(&q)) => head_motion.neutral_image_point(Vec3::from(rest[v as usize]), q, p) - q,
-            _ => Vec2::ZERO,
+        let measured = |v: u32| -> Option<Vec2> {
+            let (&p, &q) = (points.get(&v)?, self.neutral_px.get(&v)?);
+            Some(head_motion.neutral_image_point(Vec3::from(rest[v as usize]), q, p) - q)
         };
+        let interpolated = |v: u32| -> Option<Vec2> {
+            let (mut sum, mut weight) = (Vec2::ZERO, 0.0);
+            let near = self.neighbours.get(&v)?.iter().filter_map(|&(u, d)| Some((measured(u)?, d)));
+            for (d_px, d_cm) in near.take(INTERPOLATION_NEIGHBOURS) {
+                let w = 1.0 / (d_cm * d_cm).max(1e-4);
+                sum += w * d_px;
+                weight += w;
+            }
+            (weight > 0.0).then(|| sum / weight)
+        };
+        let displacement =
+            |v: u32| if self.neutral_px.contains_key(&v) { measured(v) } else { interpolated(v) }.unwrap_or(Vec2::ZERO);
         let mut muscles = self.estimator.estimate(self.face, &self.axes, displacement);
         if let Some(smoother) = &mut self.smoother {
             smoother.filter(&mut muscles, input.time_s);

@@ -2,9 +2,10 @@
 //! through another camera pose and a head that moves, estimated back into muscles.
 
 use glam::{Mat2, Vec2};
-use muscle_face::estimate::{EstimateError, Model, Sequence};
+use muscle_face::estimate::{EstimateError, INTERPOLATION_RADIUS_CM, Model, Sequence};
 use muscle_face::fitting::Affine2;
 use muscle_face::patterns;
+use muscle_face::tracks::IBUG68_TO_MEDIAPIPE;
 use std::collections::BTreeMap;
 
 struct Fixture {
@@ -96,25 +97,43 @@ fn an_unseen_blend_seen_through_another_camera_with_head_motion_is_regenerated_w
     }
 }
 
+/// A feature point the input does not measure on the neutral frame moves with the measured
+/// vertices within `INTERPOLATION_RADIUS_CM` of it, so OpenFace's 68 landmarks, which hold
+/// only 11 of the 42 feature points, are enough. Points with no measured vertex in reach are
+/// uncovered; more than a tenth of them and the neutral frame is refused with the counts.
 #[test]
-fn a_neutral_frame_without_the_feature_points_is_refused_with_counts() {
+fn unmeasured_feature_points_are_interpolated_or_the_neutral_frame_is_refused_with_counts() {
     let f = fixture();
-    let frames = tracks(&f, &[face::MuscleVector::neutral(&f.face.layout)], &[Affine2::IDENTITY]);
-    // One point missing is tolerated (it counts as not moving); five are too many.
-    let mut sparse = frames[0].clone();
-    sparse.remove(&f.features.points[3].vertex);
-    let model = Model { face: &f.face, features: &f.features, estimator: &f.estimator, camera: &f.camera };
-    let solver = tissue::Solver::new(f.face.tissue.clone(), gpu::Backend::Cpu);
-    assert!(Sequence::start(model, solver, 0, &sparse, None).is_ok());
-    for p in &f.features.points[5..10] {
-        sparse.remove(&p.vertex);
-    }
-    let model = Model { face: &f.face, features: &f.features, estimator: &f.estimator, camera: &f.camera };
-    let solver = tissue::Solver::new(f.face.tissue.clone(), gpu::Backend::Cpu);
-    let error = Sequence::start(model, solver, 0, &sparse, None).unwrap_err();
-    let removed: Vec<u32> = std::iter::once(3).chain(5..10).map(|k| f.features.points[k].vertex).collect();
+    let dense = tracks(&f, &[face::MuscleVector::neutral(&f.face.layout)], &[Affine2::IDENTITY]).remove(0);
+    let start = |points: &BTreeMap<u32, [f32; 2]>| {
+        let model = Model { face: &f.face, features: &f.features, estimator: &f.estimator, camera: &f.camera };
+        Sequence::start(model, tissue::Solver::new(f.face.tissue.clone(), gpu::Backend::Cpu), 0, points, None)
+    };
+
+    let openface: BTreeMap<u32, [f32; 2]> = IBUG68_TO_MEDIAPIPE.iter().map(|&v| (v, dense[&v])).collect();
+    let sequence = start(&openface).expect("68 landmarks cover the feature points");
+    let fit = sequence.fit();
+    assert_eq!(fit.missing_feature_points.len(), 31);
+    assert_eq!(fit.interpolated_feature_points.len(), 31);
+
+    // Only the face below the nose: the forehead's points are out of reach.
+    let rest = &f.face.tissue.surface.positions_cm;
+    let lower: BTreeMap<u32, [f32; 2]> =
+        dense.iter().filter(|&(&v, _)| rest[v as usize][1] < rest[1][1] - 1.0).map(|(&v, &p)| (v, p)).collect();
+    let in_reach = |v: u32| {
+        lower.keys().any(|&u| {
+            glam::Vec3::from(rest[u as usize]).distance(glam::Vec3::from(rest[v as usize])) <= INTERPOLATION_RADIUS_CM
+        })
+    };
+    let mut needed: Vec<u32> = f.features.points.iter().map(|p| p.vertex).collect();
+    needed.sort_unstable();
+    needed.dedup();
+    let uncovered: Vec<u32> = needed.iter().copied().filter(|&v| !lower.contains_key(&v) && !in_reach(v)).collect();
+    assert!(uncovered.len() >= 8, "the forehead is out of reach: {uncovered:?}");
+    let error = start(&lower).unwrap_err();
     assert!(
-        matches!(error, EstimateError::TooFewPoints { found: 36, needed: 42, missing: 6, example, .. } if removed.contains(&example)),
+        matches!(error, EstimateError::TooFewPoints { found, needed: 42, missing, example, .. }
+            if missing == uncovered.len() && found == 42 - missing && uncovered.contains(&example)),
         "{error}"
     );
 }

@@ -388,6 +388,7 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         "neutral_fit": {
             "points": fit.points,
             "missing_feature_points": fit.missing_feature_points,
+            "interpolated_feature_points": fit.interpolated_feature_points,
             "similarity_residual_px": fit.similarity_residual_px,
             "affine_residual_px": fit.affine_residual_px,
         },
