@@ -210,6 +210,15 @@ impl Source {
             _ => None,
         }
     }
+
+    /// How many frames are left to read, when it is known (a tracks file is streamed).
+    fn remaining(&self) -> Option<usize> {
+        match self {
+            Source::Tracks(_) => None,
+            Source::Frames(frames) => Some(frames.len()),
+            Source::Markers(source) => Some(source.paths.len() - source.next),
+        }
+    }
 }
 
 fn run() -> Result<()> {
@@ -290,10 +299,17 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
     let mut regenerated_csv = std::io::BufWriter::new(std::fs::File::create(staging.path("regenerated.csv"))?);
     regenerated_csv.write_all(tracks::TRACKS_CSV_HEADER.as_bytes())?;
 
-    let progress = indicatif::ProgressBar::new_spinner();
-    progress.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} {pos} frames {per_sec} {msg}").expect("valid template"),
-    );
+    // A bar with the time left when the frame count is known (the neutral frame is in hand),
+    // a spinner for a streamed tracks file.
+    let progress = match source.remaining() {
+        Some(left) => indicatif::ProgressBar::new(left as u64 + 1).with_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames {per_sec} {eta} left {msg}")
+                .expect("valid template"),
+        ),
+        None => indicatif::ProgressBar::new_spinner().with_style(
+            indicatif::ProgressStyle::with_template("{spinner} {pos} frames {per_sec} {msg}").expect("valid template"),
+        ),
+    };
     let mut rows: Vec<(usize, f32, usize, u32)> = Vec::new();
     let solve_started = Instant::now();
     let neutral_image = source.image().cloned();
