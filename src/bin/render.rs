@@ -194,17 +194,7 @@ fn placement_chart(context: &mut Session, folder: &Path) -> Result<()> {
         Region::RightForehead => [60, 220, 120],
         Region::Mouth => [240, 70, 60],
     };
-    let r = points.reference;
-    let references = [
-        ("A", r.forehead_a),
-        ("B", r.forehead_b),
-        ("E", r.forehead_e),
-        ("A", r.mouth_a),
-        ("B", r.mouth_b),
-        ("E", r.mouth_e),
-        ("C", r.mouth_c),
-        ("D", r.mouth_d),
-    ];
+    let references = points.reference.labelled();
     let mut markers: Vec<Marker> =
         points.points.iter().map(|p| Marker { vertex: p.vertex, colour: colour(p.region), radius_px: 3.5 }).collect();
     markers.extend(references.iter().map(|&(_, v)| Marker { vertex: v, colour: [250, 220, 40], radius_px: 2.5 }));

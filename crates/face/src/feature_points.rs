@@ -47,7 +47,8 @@ pub struct FeaturePoint {
 
 /// The points that define the local axes and lengths of §3-5 (Fig. 5), as vertices; each O
 /// is the midpoint of its A and B.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ReferencePoints {
     /// Forehead A: the subject's left inner eye corner.
     pub forehead_a: u32,
@@ -65,6 +66,23 @@ pub struct ReferencePoints {
     pub mouth_c: u32,
     /// Mouth D: the same on the subject's right.
     pub mouth_d: u32,
+}
+
+impl ReferencePoints {
+    /// The eight vertices with their point names (A, B, E of the forehead; A, B, E, C, D of the
+    /// mouth), in field order.
+    pub fn labelled(&self) -> [(&'static str, u32); 8] {
+        [
+            ("A", self.forehead_a),
+            ("B", self.forehead_b),
+            ("E", self.forehead_e),
+            ("A", self.mouth_a),
+            ("B", self.mouth_b),
+            ("E", self.mouth_e),
+            ("C", self.mouth_c),
+            ("D", self.mouth_d),
+        ]
+    }
 }
 
 /// Feature points and reference points.
@@ -100,21 +118,8 @@ pub struct FeaturePointsError {
 #[derive(serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct File {
-    reference: ReferenceFile,
+    reference: ReferencePoints,
     point: Vec<PointFile>,
-}
-
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ReferenceFile {
-    forehead_a: u32,
-    forehead_b: u32,
-    forehead_e: u32,
-    mouth_a: u32,
-    mouth_b: u32,
-    mouth_e: u32,
-    mouth_c: u32,
-    mouth_d: u32,
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -346,18 +351,8 @@ impl FeaturePoints {
             problem,
         };
         let file: File = toml::from_str(text).map_err(|e| error("file", format!("cannot parse: {}", e.message())))?;
-        let r = &file.reference;
-        let reference = ReferencePoints {
-            forehead_a: r.forehead_a,
-            forehead_b: r.forehead_b,
-            forehead_e: r.forehead_e,
-            mouth_a: r.mouth_a,
-            mouth_b: r.mouth_b,
-            mouth_e: r.mouth_e,
-            mouth_c: r.mouth_c,
-            mouth_d: r.mouth_d,
-        };
-        for v in [r.forehead_a, r.forehead_b, r.forehead_e, r.mouth_a, r.mouth_b, r.mouth_e, r.mouth_c, r.mouth_d] {
+        let reference = file.reference;
+        for (_, v) in reference.labelled() {
             if v as usize >= vertex_count {
                 return Err(error("reference", format!("vertex {v} is not in the mesh ({vertex_count} vertices)")));
             }
@@ -383,18 +378,8 @@ impl FeaturePoints {
 
     /// The feature point file text, with `header` as leading comment lines.
     pub fn to_toml_string(&self, header: &str) -> String {
-        let r = self.reference;
         let file = File {
-            reference: ReferenceFile {
-                forehead_a: r.forehead_a,
-                forehead_b: r.forehead_b,
-                forehead_e: r.forehead_e,
-                mouth_a: r.mouth_a,
-                mouth_b: r.mouth_b,
-                mouth_e: r.mouth_e,
-                mouth_c: r.mouth_c,
-                mouth_d: r.mouth_d,
-            },
+            reference: self.reference,
             point: self
                 .points
                 .iter()

@@ -299,6 +299,11 @@ impl Context<'_> {
         }
     }
 
+    /// Every muscle kind's `force_n`: in (0, [`MAX_MUSCLE_FORCE_N`]].
+    fn force(&self, entry: &str, force_n: f32) -> Result<(), LayoutError> {
+        self.range(entry, "force_n", force_n, force_n > 0.0 && force_n <= MAX_MUSCLE_FORCE_N, "must be in (0, 50] N")
+    }
+
     fn region(&self, entry: &str, region: &str, side: Side) -> Result<Region, LayoutError> {
         match (region, side) {
             ("mouth", _) => Ok(Region::Mouth),
@@ -482,13 +487,7 @@ impl Context<'_> {
             spec.zone_half_angle_deg > 0.0 && spec.zone_half_angle_deg <= 90.0,
             "must be in (0, 90] degrees",
         )?;
-        self.range(
-            e,
-            "force_n",
-            spec.force_n,
-            spec.force_n > 0.0 && spec.force_n <= MAX_MUSCLE_FORCE_N,
-            "must be in (0, 50] N",
-        )?;
+        self.force(e, spec.force_n)?;
         self.range(
             e,
             "origin_depth_cm",
@@ -600,13 +599,7 @@ impl Context<'_> {
         {
             self.range(e, field, value, (-2.0..=2.0).contains(&value), "must be in [-2, 2]")?;
         }
-        self.range(
-            e,
-            "force_n",
-            spec.force_n,
-            spec.force_n > 0.0 && spec.force_n <= MAX_MUSCLE_FORCE_N,
-            "must be in (0, 50] N",
-        )?;
+        self.force(e, spec.force_n)?;
         let centre =
             spec.centre_vertices.iter().map(|&v| self.fascia(v)).sum::<Vec3>() / spec.centre_vertices.len() as f32;
         let [a, b] = spec.semi_axes_cm;
@@ -673,13 +666,7 @@ impl Context<'_> {
             spec.zone_radius_cm > 0.0 && spec.zone_radius_cm <= 3.0,
             "must be in (0, 3] cm",
         )?;
-        self.range(
-            e,
-            "force_n",
-            spec.force_n,
-            spec.force_n > 0.0 && spec.force_n <= MAX_MUSCLE_FORCE_N,
-            "must be in (0, 50] N",
-        )?;
+        self.force(e, spec.force_n)?;
         let k = vertices.len();
         let per_segment_n = spec.force_n / k as f32;
         let mut forces = Vec::new();
