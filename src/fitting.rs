@@ -228,11 +228,6 @@ impl HeadMotion {
         Self { neutral, frame, to_neutral: frame.displacements_to(&neutral) }
     }
 
-    /// No motion: the frame's pose is the neutral one.
-    pub fn still(neutral: AffineCamera) -> Self {
-        Self::new(neutral, neutral)
-    }
-
     /// Where the point `seen_px` of the vertex at model rest position `rest_cm`, neutral image
     /// position `neutral_px`, would be in the neutral image without the head motion.
     pub fn neutral_image_point(&self, rest_cm: Vec3, neutral_px: Vec2, seen_px: Vec2) -> Vec2 {

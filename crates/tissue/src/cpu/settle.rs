@@ -279,9 +279,9 @@ fn phase_one(tissue: &Tissue, displacements: &[[f32; 4]], out: PhaseOne) {
     elements_into(&tissue.node_static, displacements, &tissue.elements, out.element_forces, out.element_energies);
 }
 
-fn nodes_into(view: &View, src: &[[f32; 4]], first: usize, dst: &mut [[f32; 4]], steps: &mut [[f32; 4]]) {
-    for (k, (d, u)) in dst.iter_mut().zip(steps.iter_mut()).enumerate() {
-        step_node(view, src, d, u, first + k);
+fn nodes_into(view: &View, src: &[[f32; 4]], dst: &mut [[f32; 4]], steps: &mut [[f32; 4]]) {
+    for (i, (d, u)) in dst.iter_mut().zip(steps.iter_mut()).enumerate() {
+        step_node(view, src, d, u, i);
     }
 }
 
@@ -317,7 +317,7 @@ pub fn settle(
             spring_energies,
             element_forces,
         };
-        nodes_into(&view, src, 0, dst, steps_cm);
+        nodes_into(&view, src, dst, steps_cm);
     }
     let half = (control.parity + control.iterations) % 2;
     let displacements = if half == 0 { &*half0 } else { &*half1 };
