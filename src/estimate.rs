@@ -1,17 +1,19 @@
 //! The main job: 2D points per frame in, muscle curves and a regenerated face out.
 //!
-//! Per frame: remove the head motion (an affine map fitted on points that expressions move
+//! Per frame: remove the head motion (an affine camera fitted on points that expressions move
 //! little), take every point's displacement from the neutral frame, normalise it in the §3-5
-//! axes of the neutral frame, run the three region networks, settle the tissue for the
-//! resulting muscle vector (warm-started from the previous frame), project the regenerated
-//! skin through the model camera and the neutral fit, put the head motion back, and measure
-//! the distance to what was seen at the feature points.
+//! axes of the neutral frame, run the three region networks, refine their estimate against
+//! the measured displacements (see [`crate::refine`]), settle the tissue for the resulting
+//! muscle vector (warm-started from the previous frame), project the regenerated skin
+//! through the model camera and the neutral fit, put the head motion back, and measure the
+//! distance to what was seen at the feature points.
 
 use crate::fitting::{Affine2, AffineCamera, HeadMotion, STABLE_VERTICES, fit_similarity};
 use crate::networks::{Estimator, FaceAxes};
 use crate::normalise::AxesError;
 use crate::patterns;
-use face::{Face, FeaturePoints, MuscleVector};
+use crate::refine::Refinement;
+use face::{Face, FeaturePoints, LinearResponse, MuscleVector};
 use glam::{Vec2, Vec3};
 use render::Camera;
 use std::collections::BTreeMap;
@@ -33,6 +35,15 @@ pub const INTERPOLATION_NEIGHBOURS: usize = 4;
 
 /// Fewer stable points than this and the head pose is fitted on every point.
 pub const MIN_STABLE_POINTS: usize = 6;
+
+/// The head pose is fitted to the rest face moved this share of the way to the last
+/// regenerated face. Fitted to the rest face, what an expression still moves of the points
+/// the fit uses (with markers only: every point) is taken for head motion; fitted to the
+/// whole regenerated face, pose and expression feed each other and can settle on a wrong
+/// pair over a long sequence. Measured on the open test and a 2,005-frame marker sequence
+/// (mean error, px): share 0 gives 1.00 and 1.05, 0.7 gives 0.88 and 0.93, 0.9 gives 0.82
+/// and 1.13, and 1 gives 0.82 and 2.03.
+pub const POSE_SHAPE_SHARE: f32 = 0.7;
 
 /// How the model was fitted to the person on the neutral frame.
 #[derive(Clone, Debug)]
@@ -143,7 +154,11 @@ pub struct Sequence<'a> {
     fit: NeutralFit,
     neutral_pose: AffineCamera,
     neighbours: BTreeMap<u32, Vec<(u32, f32)>>,
-    state: Option<TissueState>,
+    /// The last settled state, its muscle vector and its feature displacements (neutral
+    /// image, px, in the refinement's vertex order).
+    state: Option<Anchor>,
+    refinement: Refinement,
+    refine: bool,
     smoother: Option<OneEuro>,
 }
 
@@ -170,10 +185,13 @@ fn feature_neighbours(face: &Face, needed: &[u32]) -> BTreeMap<u32, Vec<(u32, f3
 /// The head pose of a frame (see [`AffineCamera`]): fitted on the stable points it shows, or,
 /// with fewer than [`MIN_STABLE_POINTS`] of them (markers sit on feature points, which
 /// expressions do move), on every point with the worst-fitting two fifths dropped.
-fn fit_head_pose(face: &Face, points: &BTreeMap<u32, Vec2>, prior: Option<&AffineCamera>) -> Option<AffineCamera> {
-    let rest = &face.tissue.rest_positions_cm;
+fn fit_head_pose(
+    face_cm: &[[f32; 3]],
+    points: &BTreeMap<u32, Vec2>,
+    prior: Option<&AffineCamera>,
+) -> Option<AffineCamera> {
     let pairs = |vertices: &mut dyn Iterator<Item = u32>| -> (Vec<Vec3>, Vec<Vec2>) {
-        vertices.filter_map(|v| Some((Vec3::from(*rest.get(v as usize)?), *points.get(&v)?))).unzip()
+        vertices.filter_map(|v| Some((Vec3::from(*face_cm.get(v as usize)?), *points.get(&v)?))).unzip()
     };
     let (mut from, mut to) = pairs(&mut STABLE_VERTICES.iter().copied());
     let mut drop_fraction = 0.2;
@@ -240,8 +258,12 @@ impl<'a> Sequence<'a> {
             .collect();
         let axes = patterns::face_axes(features, &neutral_vec)
             .map_err(|source| EstimateError::Axes { frame: neutral_frame, source })?;
-        let neutral_pose =
-            fit_head_pose(face, &neutral_px, None).ok_or(EstimateError::Degenerate { frame: neutral_frame })?;
+        let neutral_pose = fit_head_pose(&face.tissue.rest_positions_cm, &neutral_px, None)
+            .ok_or(EstimateError::Degenerate { frame: neutral_frame })?;
+        let mut solver = solver;
+        let response = LinearResponse::measure(face, &mut solver)
+            .map_err(|source| EstimateError::Solve { frame: neutral_frame, source })?;
+        let refinement = Refinement::new(face, &response, camera, fit.model_to_image.matrix, &needed);
         Ok(Self {
             face,
             features,
@@ -255,8 +277,17 @@ impl<'a> Sequence<'a> {
             neutral_pose,
             neighbours,
             state: None,
+            refinement,
+            refine: true,
             smoother: smoothing.map(OneEuro::new),
         })
+    }
+
+    /// Takes the networks' estimate as it is, as the paper does, instead of refining it
+    /// against the measured points (see [`crate::refine`]).
+    pub fn network_only(mut self) -> Self {
+        self.refine = false;
+        self
     }
 
     /// The neutral fit.
@@ -292,40 +323,96 @@ impl<'a> Sequence<'a> {
         Ok(results.remove(0))
     }
 
-    /// Estimates consecutive frames, in order. Their tissue settles run as one batch, each
-    /// warm-started from the state of the frame before the batch, so a batch of B frames
-    /// keeps B threads busy; results depend on how the frames are batched only within the
-    /// solver tolerance.
+    /// Estimates consecutive frames, in order. Their tissue settles run as one batch, so a
+    /// batch of B frames keeps B threads busy. Each frame's vector is refined (see
+    /// [`crate::refine`]) from the state the batch starts at (the last frame of the batch
+    /// before) and settled from there; each settle then corrects the refinement's response.
+    /// Results therefore depend a little on how frames are batched: a batch's later frames
+    /// are refined from further away.
     pub fn frames(&mut self, inputs: &[FrameInput]) -> Result<Vec<FrameResult>, EstimateError> {
-        let prepared: Vec<Prepared> = inputs.iter().map(|input| self.prepare(input)).collect();
-        let drives: Vec<Drive> = prepared.iter().map(|p| self.face.drive(&p.muscles)).collect();
-        let Some(first_drive) = drives.first() else {
+        if inputs.is_empty() {
             return Ok(Vec::new());
-        };
-        let start = self.state.take().unwrap_or_else(|| self.face.start_state(first_drive));
-        let mut states = vec![start.clone(); inputs.len()];
+        }
+        let anchor = self.state.take().unwrap_or_else(|| Anchor {
+            state: TissueState::at_rest(&self.face.tissue),
+            muscles: MuscleVector::neutral(&self.face.layout),
+            features_px: vec![Vec2::ZERO; self.refinement.vertices().len()],
+        });
+        let mut prepared: Vec<Prepared> = inputs.iter().map(|input| self.prepare(input, &anchor)).collect();
+        for p in &mut prepared {
+            p.muscles = if self.refine {
+                self.refinement.refine(&p.network, &anchor.muscles, &anchor.features_px, &p.measured_px)
+            } else {
+                p.network.clone()
+            };
+            if let Some(smoother) = &mut self.smoother {
+                smoother.filter(&mut p.muscles, p.time_s);
+            }
+        }
+        let drives: Vec<Drive> = prepared.iter().map(|p| self.face.drive(&p.muscles)).collect();
+        let mut states = vec![anchor.state.clone(); inputs.len()];
         let reports = match self.solver.settle_batch(&mut states, &drives) {
             Ok(reports) => reports,
             Err(source) => {
-                self.state = Some(start);
+                self.state = Some(anchor);
                 let frame = source.simulation().map_or(inputs[0].frame, |b| inputs[b].frame);
                 return Err(EstimateError::Solve { frame, source });
             }
         };
+        let mut settled: Vec<Anchor> = states
+            .into_iter()
+            .zip(&prepared)
+            .map(|(state, p)| {
+                let features_px = self.feature_displacements_px(&state);
+                Anchor { state, muscles: p.muscles.clone(), features_px }
+            })
+            .collect();
+        if self.refine {
+            for s in &settled {
+                self.refinement.learn(&anchor.muscles, &anchor.features_px, &s.muscles, &s.features_px);
+            }
+        }
         let results = inputs
             .iter()
             .zip(prepared)
-            .zip(states.iter().zip(&reports))
-            .map(|((input, prepared), (state, report))| self.finish(input, prepared, state, report.steps))
-            .collect();
-        self.state = states.pop();
+            .zip(settled.iter().zip(&reports))
+            .map(|((input, prepared), (a, report))| self.finish(input, prepared, &a.state, report.steps))
+            .collect::<Vec<FrameResult>>();
+        self.state = settled.pop();
         Ok(results)
     }
 
+    /// The refinement's feature points' displacements from rest in `state`, carried into the
+    /// neutral image (px).
+    fn feature_displacements_px(&self, state: &TissueState) -> Vec<Vec2> {
+        let matrix = self.fit.model_to_image.matrix;
+        self.refinement
+            .vertices()
+            .iter()
+            .map(|&v| {
+                let now = self.camera.project(state.positions_cm[v as usize]).map(Vec2::from);
+                match (now, self.model_neutral_px[v as usize]) {
+                    (Some(now), Some(rest)) => matrix * (now - rest),
+                    _ => Vec2::ZERO,
+                }
+            })
+            .collect()
+    }
+
     /// Head pose and muscle vector of one frame.
-    fn prepare(&mut self, input: &FrameInput) -> Prepared {
+    fn prepare(&mut self, input: &FrameInput, anchor: &Anchor) -> Prepared {
         let points: BTreeMap<u32, Vec2> = input.points.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect();
-        let pose = fit_head_pose(self.face, &points, Some(&self.neutral_pose)).unwrap_or(self.neutral_pose);
+        let shape: Vec<[f32; 3]> = self
+            .face
+            .tissue
+            .rest_positions_cm
+            .iter()
+            .zip(&anchor.state.positions_cm)
+            .map(|(&rest, &now)| {
+                (Vec3::from(rest) + POSE_SHAPE_SHARE * (Vec3::from(now) - Vec3::from(rest))).to_array()
+            })
+            .collect();
+        let pose = fit_head_pose(&shape, &points, Some(&self.neutral_pose)).unwrap_or(self.neutral_pose);
         let head_motion = HeadMotion::new(self.neutral_pose, pose);
         let rest = &self.face.tissue.rest_positions_cm;
         let measured = |v: u32| -> Option<Vec2> {
@@ -344,11 +431,9 @@ impl<'a> Sequence<'a> {
         };
         let displacement =
             |v: u32| if self.neutral_px.contains_key(&v) { measured(v) } else { interpolated(v) }.unwrap_or(Vec2::ZERO);
-        let mut muscles = self.estimator.estimate(self.face, &self.axes, displacement);
-        if let Some(smoother) = &mut self.smoother {
-            smoother.filter(&mut muscles, input.time_s);
-        }
-        Prepared { muscles, head_motion }
+        let network = self.estimator.estimate(self.face, &self.axes, displacement);
+        let measured_px = self.refinement.vertices().iter().map(|&v| displacement(v)).collect();
+        Prepared { muscles: network.clone(), network, measured_px, head_motion, time_s: input.time_s }
     }
 
     /// The regenerated face of one frame, in the input image, and its error.
@@ -396,8 +481,24 @@ pub struct FrameInput<'p> {
     pub time_s: f32,
 }
 
-struct Prepared {
+/// Where the next batch's predictions start: a settled state, its vector, and its feature
+/// points' displacements in the neutral image (px, in the refinement's vertex order).
+#[derive(Clone, Debug)]
+struct Anchor {
+    state: TissueState,
     muscles: MuscleVector,
+    features_px: Vec<Vec2>,
+}
+
+struct Prepared {
+    /// The networks' estimate.
+    network: MuscleVector,
+    /// The refinement's feature points' measured displacements (neutral image, px).
+    measured_px: Vec<Vec2>,
+    /// The vector settled: refined and smoothed.
+    muscles: MuscleVector,
+    /// The frame's time (s), for the smoothing.
+    time_s: f32,
     head_motion: HeadMotion,
 }
 

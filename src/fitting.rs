@@ -252,6 +252,10 @@ impl HeadMotion {
 }
 
 /// MediaPipe landmarks (canonical-mesh vertices) that facial expressions move least: the nose
-/// bridge and tip, the inner and outer eye corners, the upper forehead and the temples.
+/// from its lower bridge to its tip, and the face's edge from the temples to the cheekbones'
+/// level: the model moves each by 1.2-2.8 px at most under any preset, any single muscle at
+/// full strength or the jaw. The eye corners, the forehead and the upper bridge are left out
+/// (orbicularis oculi, frontalis and procerus move them by 4-15 px), and so is the jaw line,
+/// which on a real face moves with the jaw.
 pub const STABLE_VERTICES: [u32; 20] =
-    [6, 168, 197, 195, 5, 4, 1, 133, 362, 33, 263, 10, 151, 9, 8, 127, 356, 234, 454, 21];
+    [197, 195, 5, 4, 1, 19, 21, 251, 162, 389, 127, 356, 34, 264, 234, 454, 227, 447, 93, 323];

@@ -101,5 +101,6 @@ pub fn load_estimator(face: &face::Face, features: &face::FeaturePoints) -> anyh
 pub mod estimate;
 pub mod fitting;
 pub mod frames;
+pub mod refine;
 pub mod synthetic;
 pub mod tracks;

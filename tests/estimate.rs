@@ -48,9 +48,9 @@ fn mean_abs(a: &face::MuscleVector, b: &face::MuscleVector) -> f32 {
     sum / (a.contractions.len() + 1) as f32
 }
 
-#[test]
-fn an_unseen_blend_seen_through_another_camera_with_head_motion_is_regenerated_within_three_pixels() {
-    let f = fixture();
+/// An unseen blend of happiness and surprise at strengths 0, 0.45 and 0.85, and its tracks
+/// seen through another person's framing with a head that turns and shifts a little.
+fn unseen_blend(f: &Fixture, strengths: &[f32]) -> (Vec<face::MuscleVector>, Vec<BTreeMap<u32, [f32; 2]>>) {
     let happiness = &f.presets.get("happiness").unwrap().muscles;
     let surprise = &f.presets.get("surprise").unwrap().muscles;
     // A blend of two expressions at strengths the training never used.
@@ -63,7 +63,7 @@ fn an_unseen_blend_seen_through_another_camera_with_head_motion_is_regenerated_w
             .collect(),
         jaw: s * (0.55 * happiness.jaw + 0.35 * surprise.jaw),
     };
-    let truth: Vec<face::MuscleVector> = [0.0, 0.45, 0.85].iter().map(|&s| blend(s)).collect();
+    let truth: Vec<face::MuscleVector> = strengths.iter().map(|&s| blend(s)).collect();
     // Another person's framing (scale, roll, offset) and a head that turns and shifts a little.
     let person = Affine2 { matrix: Mat2::from_angle(0.04) * 0.9, translation_px: Vec2::new(25.0, -10.0) };
     let head = |k: usize| Affine2 {
@@ -79,22 +79,76 @@ fn an_unseen_blend_seen_through_another_camera_with_head_motion_is_regenerated_w
             }
         })
         .collect();
-    let frames = tracks(&f, &truth, &views);
+    let frames = tracks(f, &truth, &views);
+    (truth, frames)
+}
+
+/// Per frame the feature-point error (px) and the muscle error of estimating `frames`.
+fn estimate(
+    f: &Fixture,
+    frames: &[BTreeMap<u32, [f32; 2]>],
+    truth: &[face::MuscleVector],
+    refine: bool,
+) -> Vec<(f32, f32)> {
     let model = Model { face: &f.face, features: &f.features, estimator: &f.estimator, camera: &f.camera };
     let solver = tissue::Solver::new(f.face.tissue.clone(), gpu::Backend::Cpu);
-    let mut sequence = Sequence::start(model, solver, 0, &frames[0], None).unwrap();
+    let sequence = Sequence::start(model, solver, 0, &frames[0], None).unwrap();
     assert!(
         sequence.fit().affine_residual_px < 0.05,
         "an affine view of the model fits exactly: {:?}",
         sequence.fit().affine_residual_px
     );
-    for (k, points) in frames.iter().enumerate() {
-        let result = sequence.frame(k, points, k as f32 / 30.0).unwrap();
-        let muscle_error = mean_abs(&result.muscles, &truth[k]);
-        eprintln!("frame {k}: feature-point error {:.3} px, muscle error {muscle_error:.4}", result.feature_error_px);
-        assert!(result.feature_error_px < 3.0, "frame {k}: {:.3} px", result.feature_error_px);
+    let mut sequence = if refine { sequence } else { sequence.network_only() };
+    frames
+        .iter()
+        .zip(truth)
+        .enumerate()
+        .map(|(k, (points, truth))| {
+            let result = sequence.frame(k, points, k as f32 / 30.0).unwrap();
+            let muscle_error = mean_abs(&result.muscles, truth);
+            eprintln!(
+                "refine {refine}, frame {k}: feature-point error {:.3} px, muscle error {muscle_error:.4}",
+                result.feature_error_px
+            );
+            (result.feature_error_px, muscle_error)
+        })
+        .collect()
+}
+
+#[test]
+fn an_unseen_blend_seen_through_another_camera_with_head_motion_is_regenerated_within_a_pixel() {
+    let f = fixture();
+    let (truth, frames) = unseen_blend(&f, &[0.0, 0.45, 0.85]);
+    for (k, (feature_error_px, muscle_error)) in estimate(&f, &frames, &truth, true).into_iter().enumerate() {
+        assert!(feature_error_px < 1.0, "frame {k}: {feature_error_px:.3} px");
         assert!(muscle_error < 0.1, "frame {k}: muscle error {muscle_error}");
     }
+}
+
+/// The paper's regeneration takes the networks' estimate as it is; refining it against the
+/// measured points brings every expressive frame closer, and the mean error down by more
+/// than 40 % (measured: 0.29 px against 0.68 px).
+#[test]
+fn refining_the_networks_estimate_against_the_points_brings_the_regenerated_face_closer() {
+    let f = fixture();
+    let (truth, frames) = unseen_blend(&f, &[0.0, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9]);
+    let refined = estimate(&f, &frames, &truth, true);
+    let network = estimate(&f, &frames, &truth, false);
+    for k in 1..frames.len() {
+        assert!(
+            refined[k].0 < network[k].0,
+            "frame {k}: refined {:.3} px, networks alone {:.3} px",
+            refined[k].0,
+            network[k].0
+        );
+    }
+    let mean = |errors: &[(f32, f32)]| errors[1..].iter().map(|e| e.0).sum::<f32>() / (errors.len() - 1) as f32;
+    assert!(
+        mean(&refined) < 0.6 * mean(&network),
+        "refined {:.3} px, networks alone {:.3} px",
+        mean(&refined),
+        mean(&network)
+    );
 }
 
 /// A feature point the input does not measure on the neutral frame moves with the measured

@@ -53,6 +53,10 @@ struct Args {
     /// Smooth the muscle curves with a One-Euro filter.
     #[arg(long)]
     smooth: bool,
+    /// Take the region networks' estimate as it is, as the paper does, instead of refining it
+    /// against the measured points (faster, about twice the feature-point error).
+    #[arg(long)]
+    network_only: bool,
     /// Frames per second of the input (for the filter's time constants and the report).
     #[arg(long, default_value_t = 30.0)]
     fps: f32,
@@ -291,6 +295,9 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
     let model = Model { face: &face, features: &features, estimator: &estimator, camera: &camera };
     let mut sequence = Sequence::start(model, solver, neutral.frame, &neutral.points_px, smoothing)
         .with_context(|| format!("{input_name}: fitting the face to the neutral frame"))?;
+    if args.network_only {
+        sequence = sequence.network_only();
+    }
 
     let mut muscles_csv = std::io::BufWriter::new(std::fs::File::create(staging.path("muscles.csv"))?);
     muscles_csv.write_all(tracks::muscle_csv_header(&face).as_bytes())?;
@@ -413,6 +420,7 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         "seconds": {"total": started.elapsed().as_secs_f64(), "frames": solve_s},
         "frames_per_second": rows.len() as f64 / solve_s.max(1e-9),
         "smoothing": args.smooth,
+        "refined": !args.network_only,
         "skipped_frames": match &source { Source::Markers(m) => m.skipped.clone(), _ => Vec::new() },
     });
     std::fs::write(staging.path("report.json"), serde_json::to_string_pretty(&report)?)?;

@@ -29,6 +29,9 @@ struct Args {
     /// Seed of the blends, the jitter and the noise.
     #[arg(long, default_value_t = 7)]
     seed: u64,
+    /// Take the region networks' estimate as it is, as the paper does (no refinement).
+    #[arg(long)]
+    network_only: bool,
 }
 
 /// The paper's Table 2, marker position error (px) on a real person.
@@ -91,7 +94,8 @@ fn main() -> Result<()> {
             let frame = frame?;
             let points = tracking.track(frame.image.view())?;
             if sequence.is_none() {
-                sequence = Some(Sequence::start(model, solver.take().expect("one start"), 0, &points, None)?);
+                let started = Sequence::start(model, solver.take().expect("one start"), 0, &points, None)?;
+                sequence = Some(if args.network_only { started.network_only() } else { started });
             }
             let sequence = sequence.as_mut().expect("started");
             let result = sequence.frame(frame.truth.frame, &points, frame.truth.frame as f32 / 30.0)?;

@@ -20,6 +20,7 @@ pub mod jaw;
 pub mod layout;
 pub mod openings;
 pub mod presets;
+pub mod response;
 pub mod topology;
 
 pub use feature_points::{FeaturePoint, FeaturePoints, FeaturePointsError, ReferencePoints, SelectionReport};
@@ -27,6 +28,7 @@ pub use jaw::Jaw;
 pub use layout::{LayoutError, LayoutProblem, Muscle, MuscleKind, MuscleLayout, Region, Side};
 pub use openings::cut_openings;
 pub use presets::{Preset, PresetError, PresetGroup, Presets};
+pub use response::LinearResponse;
 
 use glam::Vec3;
 use std::sync::Arc;

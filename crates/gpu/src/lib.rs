@@ -89,9 +89,14 @@ impl fmt::Debug for GpuContext {
 }
 
 impl GpuContext {
-    /// Creates a device on the best adapter the system offers (software adapters included).
+    /// Creates a device on the best adapter the system offers (software adapters included)
+    /// through Vulkan, Metal or DirectX 12. OpenGL is left out unless `WGPU_BACKEND` asks for
+    /// it: its compute support is partial, and wgpu's OpenGL backend deadlocks when several
+    /// threads create pipelines on a software (llvmpipe) context.
     pub fn new() -> Result<Self, GpuError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
+        descriptor.backends = wgpu::Backends::PRIMARY;
+        let instance = wgpu::Instance::new(descriptor.with_env());
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
             ..Default::default()

@@ -1,0 +1,298 @@
+//! Refinement of the networks' estimate against what was measured (beyond the paper, whose
+//! regeneration takes the networks' output as it is).
+//!
+//! The networks are a learned inverse, and an inverse of a many-to-one map averages: on
+//! vectors they were not trained on, the face they regenerate misses the measured points by
+//! about a pixel. The face's [`LinearResponse`] projected into the neutral image gives, per
+//! feature point, its image displacement per unit of each contraction (the columns of J).
+//! From the last settled state (displacements d₀ at the feature points, vector a), the
+//! displacements of a vector m are predicted as d₀ + J (m − a), and the refined vector is
+//!
+//!   m* = argmin over 0 ≤ m ≤ 1 of |d − d₀ − J (m − a)|² + λ |m − m_net|²,
+//!
+//! with d the measured displacements and m_net the networks' estimate: a damped Gauss–Newton
+//! step from the settled state, bounded to the contraction range, whose prior keeps
+//! contractions that the points cannot tell apart where the networks put them. The settle of
+//! m* then corrects what the linear prediction misses, and the next batch's prediction starts
+//! from that settled state. Solved by projected coordinate descent (the box-constrained
+//! quadratic is strictly convex, so the sweeps converge).
+
+use face::{Face, LinearResponse, MuscleVector};
+use glam::{Mat2, Vec2, Vec3};
+use render::Camera;
+
+/// The prior weight λ relative to the mean diagonal of JᵀJ. Smaller fits the points closer
+/// and trusts the networks less where the points are ambiguous.
+pub const PRIOR_WEIGHT: f32 = 0.05;
+/// Coordinate-descent sweeps per frame.
+pub const SWEEPS: usize = 40;
+
+/// The shortest change of the muscle vector (Euclidean, in contraction units) that
+/// [`Refinement::learn`] learns from.
+pub const MIN_SECANT_STEP: f32 = 0.02;
+
+/// The share of what [`Refinement::learn`] has learned that each further update keeps: J is
+/// pulled back toward the measured response by 1 % per update, so it follows the last hundred
+/// or so settles and cannot drift over a long sequence (on a 2,000-frame track, with no
+/// forgetting the error crept up by 0.1 px; with it, it stays level).
+pub const SECANT_RETENTION: f32 = 0.99;
+
+/// A muscle vector as the refinement's variables: contractions, then the jaw, clamped.
+fn pack(m: &MuscleVector) -> Vec<f32> {
+    m.contractions.iter().chain([&m.jaw]).map(|c| c.clamp(0.0, 1.0)).collect()
+}
+
+/// One vertex's row of J times a vector of the variables: its displacement (px).
+fn row_times(row: &[Vec2], x: &[f32]) -> Vec2 {
+    row.iter().zip(x).fold(Vec2::ZERO, |sum, (j, &xi)| sum + xi * *j)
+}
+
+/// The projected response of the feature points and the normal matrix of the refinement.
+#[derive(Clone, Debug)]
+pub struct Refinement {
+    /// The feature vertices, in order.
+    vertices: Vec<u32>,
+    /// Per feature vertex, per variable (muscles in layout order, then the jaw), its
+    /// neutral-image displacement per unit of contraction (px).
+    jacobian_px: Vec<Vec<Vec2>>,
+    /// J as measured from the linear response, before any learning.
+    measured_jacobian_px: Vec<Vec<Vec2>>,
+    /// JᵀJ + λI, row-major, variables × variables.
+    normal: Vec<f32>,
+    /// λ (px²).
+    lambda: f32,
+}
+
+impl Refinement {
+    /// The refinement for feature vertices `vertices` seen through `camera`, with model image
+    /// displacements carried into the neutral image by `model_to_image`.
+    pub fn new(
+        face: &Face,
+        response: &LinearResponse,
+        camera: &Camera,
+        model_to_image: Mat2,
+        vertices: &[u32],
+    ) -> Self {
+        let rest = &face.tissue.surface.positions_cm;
+        let variables = response.variables();
+        // The projection's derivative along each field, by central differences (cm).
+        let h = 0.01;
+        let jacobian_px: Vec<Vec<Vec2>> = vertices
+            .iter()
+            .map(|&v| {
+                let at = Vec3::from(rest[v as usize]);
+                (0..variables)
+                    .map(|i| {
+                        let d = response.field(i)[v as usize];
+                        let plus = camera.project((at + h * d).to_array());
+                        let minus = camera.project((at - h * d).to_array());
+                        match (plus, minus) {
+                            (Some(p), Some(m)) => model_to_image * ((Vec2::from(p) - Vec2::from(m)) / (2.0 * h)),
+                            _ => Vec2::ZERO,
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        Self::with_jacobian(vertices, jacobian_px)
+    }
+
+    /// The refinement of a given J (per vertex, per variable, px per unit of contraction).
+    fn with_jacobian(vertices: &[u32], jacobian_px: Vec<Vec<Vec2>>) -> Self {
+        let variables = jacobian_px.first().map_or(0, Vec::len);
+        let mut refinement = Self {
+            vertices: vertices.to_vec(),
+            measured_jacobian_px: jacobian_px.clone(),
+            jacobian_px,
+            normal: Vec::new(),
+            lambda: 0.0,
+        };
+        refinement.form_normal();
+        let mean_diagonal =
+            (0..variables).map(|i| refinement.normal[i * variables + i]).sum::<f32>() / variables.max(1) as f32;
+        refinement.lambda = PRIOR_WEIGHT * mean_diagonal.max(1e-6);
+        refinement.form_normal();
+        refinement
+    }
+
+    /// JᵀJ + λI from the current J.
+    fn form_normal(&mut self) {
+        let variables = self.jacobian_px.first().map_or(0, Vec::len);
+        let mut normal = vec![0.0f32; variables * variables];
+        for row in &self.jacobian_px {
+            for i in 0..variables {
+                for j in 0..variables {
+                    normal[i * variables + j] += row[i].dot(row[j]);
+                }
+            }
+        }
+        for i in 0..variables {
+            normal[i * variables + i] += self.lambda;
+        }
+        self.normal = normal;
+    }
+
+    /// Corrects J with a settle's outcome (Broyden's update): the vector moved from `from` to
+    /// `to` and the settled feature displacements from `from_px` to `to_px`, so J is changed,
+    /// least in the Frobenius norm, to take the one step to the other. The response of the
+    /// face stiffens as springs pass their knee, and muscles acting together move it less
+    /// than the sum of their single responses; the update keeps J true near where the face
+    /// is. Steps shorter than [`MIN_SECANT_STEP`] carry more solver tolerance than response
+    /// and are skipped; older corrections fade (see [`SECANT_RETENTION`]).
+    pub fn learn(&mut self, from: &MuscleVector, from_px: &[Vec2], to: &MuscleVector, to_px: &[Vec2]) {
+        let step: Vec<f32> = pack(to).iter().zip(pack(from)).map(|(b, a)| b - a).collect();
+        let length2: f32 = step.iter().map(|s| s * s).sum();
+        if length2 < MIN_SECANT_STEP * MIN_SECANT_STEP {
+            return;
+        }
+        for (((row, measured), &a), &b) in
+            self.jacobian_px.iter_mut().zip(&self.measured_jacobian_px).zip(from_px).zip(to_px)
+        {
+            let predicted = row_times(row, &step);
+            let miss = (b - a - predicted) / length2;
+            for ((j, &s), m) in row.iter_mut().zip(&step).zip(measured) {
+                *j = *m + SECANT_RETENTION * (*j + s * miss - *m);
+            }
+        }
+        self.form_normal();
+    }
+
+    /// The feature vertices, in the order of the displacement slices the other methods take.
+    pub fn vertices(&self) -> &[u32] {
+        &self.vertices
+    }
+
+    /// The first-order prediction of the feature displacements of vector `to`, from the
+    /// settled displacements `from_px` of vector `from`: d₀ + J (to − from), px.
+    pub fn predict_px(&self, from: &MuscleVector, from_px: &[Vec2], to: &MuscleVector) -> Vec<Vec2> {
+        let step: Vec<f32> = pack(to).iter().zip(pack(from)).map(|(b, a)| b - a).collect();
+        self.jacobian_px.iter().zip(from_px).map(|(row, &d0)| d0 + row_times(row, &step)).collect()
+    }
+
+    /// The refined vector: `estimate` (the networks') moved so that the predicted feature
+    /// displacements meet `measured_px`, from the settled `anchor_px` of `anchor`.
+    pub fn refine(
+        &self,
+        estimate: &MuscleVector,
+        anchor: &MuscleVector,
+        anchor_px: &[Vec2],
+        measured_px: &[Vec2],
+    ) -> MuscleVector {
+        let n = self.normal.len().isqrt();
+        let (a, prior) = (pack(anchor), pack(estimate));
+        // g = Jᵀ (d − d₀ + J a) + λ m_net.
+        let mut g: Vec<f32> = prior.iter().map(|p| self.lambda * p).collect();
+        for ((row, &d), &d0) in self.jacobian_px.iter().zip(measured_px).zip(anchor_px) {
+            let target = d - d0 + row_times(row, &a);
+            for (gi, j) in g.iter_mut().zip(row) {
+                *gi += j.dot(target);
+            }
+        }
+        let mut m = prior;
+        for _ in 0..SWEEPS {
+            for i in 0..n {
+                let row = &self.normal[i * n..(i + 1) * n];
+                let off_diagonal: f32 = row.iter().zip(&m).map(|(h, x)| h * x).sum::<f32>() - row[i] * m[i];
+                m[i] = ((g[i] - off_diagonal) / row[i]).clamp(0.0, 1.0);
+            }
+        }
+        let jaw = m.pop().expect("the jaw is the last variable");
+        MuscleVector { contractions: m, jaw }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A made-up J: 12 vertices, 5 variables (4 muscles and the jaw), seeded.
+    fn refinement() -> Refinement {
+        let mut seed = 7u32;
+        let mut next = move || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
+        };
+        let jacobian = (0..12).map(|_| (0..5).map(|_| Vec2::new(next(), next()) * 6.0).collect()).collect();
+        Refinement::with_jacobian(&(0..12).collect::<Vec<u32>>(), jacobian)
+    }
+
+    fn vector(values: [f32; 5]) -> MuscleVector {
+        MuscleVector { contractions: values[..4].to_vec(), jaw: values[4] }
+    }
+
+    /// The objective's gradient at `m` (see the module comment), per variable.
+    fn gradient(r: &Refinement, m: &MuscleVector, estimate: &MuscleVector, measured: &[Vec2]) -> Vec<f32> {
+        let zero = vector([0.0; 5]);
+        let predicted = r.predict_px(&zero, &vec![Vec2::ZERO; measured.len()], m);
+        let (m, prior) = (pack(m), pack(estimate));
+        (0..m.len())
+            .map(|i| {
+                let fit: f32 =
+                    r.jacobian_px.iter().zip(&predicted).zip(measured).map(|((row, p), d)| row[i].dot(*p - *d)).sum();
+                2.0 * (fit + r.lambda * (m[i] - prior[i]))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_refined_vector_is_the_minimum_of_the_bounded_least_squares() {
+        let r = refinement();
+        let zero = vector([0.0; 5]);
+        // Measured points that a vector partly outside the range explains.
+        let truth = [0.3, 1.8, -0.6, 0.6, 0.5];
+        let measured: Vec<Vec2> = r.jacobian_px.iter().map(|row| row_times(row, &truth)).collect();
+        let estimate = vector([0.5, 0.5, 0.5, 0.5, 0.5]);
+        let refined = r.refine(&estimate, &zero, &[Vec2::ZERO; 12], &measured);
+        let g = gradient(&r, &refined, &estimate, &measured);
+        let scale = r.normal[0];
+        for (i, (&m, &gi)) in pack(&refined).iter().zip(&g).enumerate() {
+            // Karush–Kuhn–Tucker: no descent direction stays inside the box.
+            if m <= 0.0 {
+                assert!(gi >= -1e-4 * scale, "variable {i} at 0 with gradient {gi}");
+            } else if m >= 1.0 {
+                assert!(gi <= 1e-4 * scale, "variable {i} at 1 with gradient {gi}");
+            } else {
+                assert!(gi.abs() <= 1e-4 * scale, "variable {i} at {m} with gradient {gi}");
+            }
+        }
+        let at_bounds = pack(&refined).iter().filter(|&&m| m == 0.0 || m == 1.0).count();
+        assert!(at_bounds > 0, "the bounds are active: {refined:?}");
+    }
+
+    #[test]
+    fn learning_a_settle_makes_the_response_reproduce_it_and_leaves_other_directions_alone() {
+        let mut r = refinement();
+        let (from, to) = (vector([0.1, 0.2, 0.4, 0.0, 0.1]), vector([0.4, 0.2, 0.7, 0.0, 0.1]));
+        let from_px = vec![Vec2::new(1.0, -2.0); 12];
+        // The face moved 20 % less than the linear response says, and sideways a little.
+        let to_px: Vec<Vec2> = r
+            .predict_px(&from, &from_px, &to)
+            .iter()
+            .zip(&from_px)
+            .map(|(&p, &f)| f + 0.8 * (p - f) + Vec2::new(0.3, 0.0))
+            .collect();
+        let miss = |r: &Refinement| -> f32 {
+            r.predict_px(&from, &from_px, &to).iter().zip(&to_px).map(|(p, t)| p.distance(*t)).sum()
+        };
+        let before = miss(&r);
+        // A direction orthogonal to the step (which is +0.3 on variables 0 and 2).
+        let side = vector([0.4, 0.2, 0.1, 0.5, 0.1]);
+        let side_before = r.predict_px(&from, &from_px, &side);
+        r.learn(&from, &from_px, &to, &to_px);
+        let after = miss(&r);
+        assert!(after <= (1.0 - SECANT_RETENTION) * before * 1.001 + 1e-4, "miss {before} -> {after}");
+        for (a, b) in r.predict_px(&from, &from_px, &side).iter().zip(&side_before) {
+            assert!(a.distance(*b) < 1e-4, "an orthogonal direction's prediction changed: {a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn steps_too_short_to_tell_response_from_solver_tolerance_are_not_learned() {
+        let mut r = refinement();
+        let from = vector([0.2; 5]);
+        let to = vector([0.2 + 0.5 * MIN_SECANT_STEP, 0.2, 0.2, 0.2, 0.2]);
+        let before = r.jacobian_px.clone();
+        r.learn(&from, &[Vec2::ZERO; 12], &to, &[Vec2::ONE; 12]);
+        assert_eq!(r.jacobian_px, before);
+    }
+}
