@@ -121,6 +121,24 @@ fn a_warm_start_from_a_nearby_equilibrium_takes_fewer_steps() {
     assert!(max_relative_difference(&warm, &from_rest) < 1e-4);
 }
 
+/// Two consecutive muscle vectors of a long estimate (39 contractions, then the jaw).
+#[rustfmt::skip]
+const FRAME_1705: [f32; 40] = [
+    0.10140498, 0.11397726, 0.29748642, 0.09662394, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.35586736, 0.10716007,
+    0.30578092, 0.14666624, 0.0, 0.0, 0.24359891, 0.06379394, 0.52678424, 0.2608765,
+    0.07673402, 0.0, 0.22576615, 0.0, 0.056058437, 0.0938397, 0.0709577, 0.36200938,
+    0.60181177, 1.0, 0.6692288, 0.0, 0.009146851, 0.0, 0.0, 0.58622193,
+];
+#[rustfmt::skip]
+const FRAME_1706: [f32; 40] = [
+    0.1356036, 0.108922355, 0.28408092, 0.06354648, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.35764793, 0.0,
+    0.2363495, 0.11927035, 0.0, 0.0, 0.2185633, 0.031220743, 0.41188833, 0.103172034,
+    0.1504321, 0.0, 0.07894818, 0.0, 0.14420241, 0.09166755, 0.14679973, 0.322505,
+    0.4025843, 0.857973, 0.46708164, 0.0, 0.0, 0.0, 0.03481437, 0.59629345,
+];
+
 /// A warm start between two consecutive frames of a long estimate (a synthetic sequence,
 /// frame 1706: the jaw opens a little further, the lips relax) is not taken for a diverging
 /// solve and reaches the face a start from rest reaches. The divergence check watches the
@@ -130,94 +148,8 @@ fn a_warm_start_from_a_nearby_equilibrium_takes_fewer_steps() {
 #[test]
 fn a_warm_start_as_the_jaw_opens_further_settles_to_the_face_a_cold_start_reaches() {
     let face = muscle_face::default_face().unwrap();
-    let before = face::MuscleVector {
-        contractions: vec![
-            0.10140498,
-            0.11397726,
-            0.29748642,
-            0.09662394,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.35586736,
-            0.10716007,
-            0.30578092,
-            0.14666624,
-            0.0,
-            0.0,
-            0.24359891,
-            0.06379394,
-            0.52678424,
-            0.2608765,
-            0.07673402,
-            0.0,
-            0.22576615,
-            0.0,
-            0.056058437,
-            0.0938397,
-            0.0709577,
-            0.36200938,
-            0.60181177,
-            1.0,
-            0.6692288,
-            0.0,
-            0.009146851,
-            0.0,
-            0.0,
-        ],
-        jaw: 0.58622193,
-    };
-    let after = face::MuscleVector {
-        contractions: vec![
-            0.1356036,
-            0.108922355,
-            0.28408092,
-            0.06354648,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.35764793,
-            0.0,
-            0.2363495,
-            0.11927035,
-            0.0,
-            0.0,
-            0.2185633,
-            0.031220743,
-            0.41188833,
-            0.103172034,
-            0.1504321,
-            0.0,
-            0.07894818,
-            0.0,
-            0.14420241,
-            0.09166755,
-            0.14679973,
-            0.322505,
-            0.4025843,
-            0.857973,
-            0.46708164,
-            0.0,
-            0.0,
-            0.0,
-            0.03481437,
-        ],
-        jaw: 0.59629345,
-    };
+    let vector = |v: &[f32; 40]| face::MuscleVector { contractions: v[..39].to_vec(), jaw: v[39] };
+    let (before, after) = (vector(&FRAME_1705), vector(&FRAME_1706));
     let mut solver = cpu(&face.tissue);
     let mut warm = TissueState::at_rest(&face.tissue);
     solver.settle(&mut warm, &face.drive(&before)).expect("the first frame settles from rest");
