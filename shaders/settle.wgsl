@@ -175,9 +175,8 @@ fn spring_energy(s: Spring, delta_cm: f32) -> f32 {
         + 0.5 * s.stiff_stiffness_n_per_cm * beyond * beyond;
 }
 
-// Phase one: the spring's force on its end a (N), tangent stiffness (N/cm) and, for the
-// report, its energy (N cm).
-fn spring_force(half: u32, b: u32, s_index: u32, with_energy: bool) {
+// Phase one: the spring's force on its end a (N), tangent stiffness (N/cm) and energy (N cm).
+fn spring_force(half: u32, b: u32, s_index: u32) {
     let s = springs[s_index];
     let rest_vector = vec3<f32>(s.rest_vector_x_cm, s.rest_vector_y_cm, s.rest_vector_z_cm);
     let d = rest_vector + (displacement(half, b, s.b) - displacement(half, b, s.a));
@@ -189,9 +188,7 @@ fn spring_force(half: u32, b: u32, s_index: u32, with_energy: bool) {
     }
     let index = b * uniforms.spring_count + s_index;
     spring_forces[index] = vec4<f32>(force, spring_tangent_stiffness(s, delta_cm));
-    if (with_energy) {
-        spring_energies[index] = spring_energy(s, delta_cm);
-    }
+    spring_energies[index] = spring_energy(s, delta_cm);
 }
 
 fn element_node(e: Element, corner: u32) -> u32 {
@@ -240,10 +237,9 @@ fn prism_volume(corners_in: array<vec3<f32>, 6>) -> PrismVolume {
     return result;
 }
 
-// Phase one: the element's volume V (outer triangle 0,1,2 over inner triangle 3,4,5); for the
-// report its energy k/2 (V - V0)^2 / |V0| (N cm); and the force -k (V - V0) / |V0| dV/dx on
-// each corner (N).
-fn element_force(half: u32, b: u32, e_index: u32, with_energy: bool) {
+// Phase one: the element's volume V (outer triangle 0,1,2 over inner triangle 3,4,5); its energy
+// k/2 (V - V0)^2 / |V0| (N cm); and the force -k (V - V0) / |V0| dV/dx on each corner (N).
+fn element_force(half: u32, b: u32, e_index: u32) {
     let e = elements[e_index];
     var p: array<vec3<f32>, 6>;
     for (var k = 0u; k < 6u; k++) {
@@ -255,9 +251,7 @@ fn element_force(half: u32, b: u32, e_index: u32, with_energy: bool) {
     let rest = abs(e.rest_volume_cm3);
     let excess = volume - e.rest_volume_cm3;
     let pressure = e.stiffness_n_per_cm2 * excess / rest;
-    if (with_energy) {
-        element_energies[b * uniforms.element_count + e_index] = 0.5 * e.stiffness_n_per_cm2 * excess * excess / rest;
-    }
+    element_energies[b * uniforms.element_count + e_index] = 0.5 * e.stiffness_n_per_cm2 * excess * excess / rest;
     for (var k = 0u; k < 6u; k++) {
         element_forces[(b * uniforms.element_count + e_index) * 6u + k] = vec4<f32>(-pressure * gradient[k], 0.0);
     }
@@ -379,13 +373,12 @@ fn step_node(src: u32, dst: u32, b: u32, i: u32) {
     state[step_index] = vec4<f32>(u, 0.0);
 }
 
-// The energies are read only by the report, so the steps before it skip them.
-fn phase_one(half: u32, b: u32, lane: u32, with_energy: bool) {
+fn phase_one(half: u32, b: u32, lane: u32) {
     for (var s = lane; s < uniforms.spring_count; s += WORKGROUP_SIZE) {
-        spring_force(half, b, s, with_energy);
+        spring_force(half, b, s);
     }
     for (var e = lane; e < uniforms.element_count; e += WORKGROUP_SIZE) {
-        element_force(half, b, e, with_energy);
+        element_force(half, b, e);
     }
     storageBarrier();
 }
@@ -400,14 +393,14 @@ fn settle(@builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_ind
     let start_parity = control[b].parity;
     for (var it = 0u; it < iterations; it++) {
         let src = (start_parity + it) % 2u;
-        phase_one(src, b, lane, false);
+        phase_one(src, b, lane);
         for (var i = lane; i < uniforms.node_count; i += WORKGROUP_SIZE) {
             step_node(src, 1u - src, b, i);
         }
         storageBarrier();
     }
     let half = (start_parity + iterations) % 2u;
-    phase_one(half, b, lane, true);
+    phase_one(half, b, lane);
 
     // Report on the state reached: max residual over free nodes, total energy.
     var max_residual = 0.0;

@@ -96,7 +96,7 @@ fn wgsl_sign(x: f32) -> f32 {
     }
 }
 
-fn spring_force(displacements: &[[f32; 4]], s: &Spring, with_energy: bool) -> ([f32; 4], Option<f32>) {
+fn spring_force(displacements: &[[f32; 4]], s: &Spring) -> ([f32; 4], f32) {
     // Vec3A: the same arithmetic in SIMD lanes.
     let lanes = |v: [f32; 4]| Vec3A::from_vec4(Vec4::from(v));
     let d = Vec3A::from(s.rest_vector_cm) + (lanes(displacements[s.b as usize]) - lanes(displacements[s.a as usize]));
@@ -106,8 +106,7 @@ fn spring_force(displacements: &[[f32; 4]], s: &Spring, with_energy: bool) -> ([
     if length_cm > 1e-12 {
         force = (spring_tension(s, delta_cm) / length_cm) * d;
     }
-    let energy = with_energy.then(|| spring_energy(s, delta_cm));
-    ([force.x, force.y, force.z, spring_tangent_stiffness(s, delta_cm)], energy)
+    ([force.x, force.y, force.z, spring_tangent_stiffness(s, delta_cm)], spring_energy(s, delta_cm))
 }
 
 /// Signed volume of a prism and its gradient with respect to each corner. The side faces are
@@ -139,13 +138,7 @@ pub(crate) fn prism_volume(corners: [Vec3; 6]) -> (f32, [Vec3; 6]) {
     (d.dot(s) / 36.0, gradient)
 }
 
-fn element_force(
-    node_static: &[NodeStatic],
-    displacements: &[[f32; 4]],
-    e: &Element,
-    forces: &mut [[f32; 4]],
-    with_energy: bool,
-) -> Option<f32> {
+fn element_force(node_static: &[NodeStatic], displacements: &[[f32; 4]], e: &Element, forces: &mut [[f32; 4]]) -> f32 {
     let (volume, gradient) = prism_volume(e.nodes.map(|i| position(node_static, displacements, i as usize)));
     let rest = e.rest_volume_cm3.abs();
     let excess = volume - e.rest_volume_cm3;
@@ -154,7 +147,7 @@ fn element_force(
         let f = -pressure * g;
         *out = [f.x, f.y, f.z, 0.0];
     }
-    with_energy.then(|| 0.5 * e.stiffness_n_per_cm2 * excess * excess / rest)
+    0.5 * e.stiffness_n_per_cm2 * excess * excess / rest
 }
 
 fn skull_height(view: &View, displacements: &[[f32; 4]], i: usize, normal: Vec3) -> f32 {
@@ -263,19 +256,9 @@ struct PhaseOne<'a> {
     element_energies: &'a mut [f32],
 }
 
-fn springs_into(
-    displacements: &[[f32; 4]],
-    springs: &[Spring],
-    forces: &mut [[f32; 4]],
-    energies: &mut [f32],
-    with_energy: bool,
-) {
+fn springs_into(displacements: &[[f32; 4]], springs: &[Spring], forces: &mut [[f32; 4]], energies: &mut [f32]) {
     for ((force, energy), s) in forces.iter_mut().zip(energies.iter_mut()).zip(springs) {
-        let spring_energy;
-        (*force, spring_energy) = spring_force(displacements, s, with_energy);
-        if let Some(e) = spring_energy {
-            *energy = e;
-        }
+        (*force, *energy) = spring_force(displacements, s);
     }
 }
 
@@ -285,26 +268,15 @@ fn elements_into(
     elements: &[Element],
     forces: &mut [[f32; 4]],
     energies: &mut [f32],
-    with_energy: bool,
 ) {
     for ((forces, energy), e) in forces.chunks_exact_mut(6).zip(energies.iter_mut()).zip(elements) {
-        if let Some(element_energy) = element_force(node_static, displacements, e, forces, with_energy) {
-            *energy = element_energy;
-        }
+        *energy = element_force(node_static, displacements, e, forces);
     }
 }
 
-/// The energies are read only by the report, so the steps before it skip them.
-fn phase_one(tissue: &Tissue, displacements: &[[f32; 4]], out: PhaseOne, with_energy: bool) {
-    springs_into(displacements, &tissue.springs, out.spring_forces, out.spring_energies, with_energy);
-    elements_into(
-        &tissue.node_static,
-        displacements,
-        &tissue.elements,
-        out.element_forces,
-        out.element_energies,
-        with_energy,
-    );
+fn phase_one(tissue: &Tissue, displacements: &[[f32; 4]], out: PhaseOne) {
+    springs_into(displacements, &tissue.springs, out.spring_forces, out.spring_energies);
+    elements_into(&tissue.node_static, displacements, &tissue.elements, out.element_forces, out.element_energies);
 }
 
 fn nodes_into(view: &View, src: &[[f32; 4]], dst: &mut [[f32; 4]], steps: &mut [[f32; 4]]) {
@@ -334,7 +306,7 @@ pub fn settle(
     for it in 0..control.iterations {
         let src_index = (control.parity + it) % 2;
         let (src, dst) = if src_index == 0 { (&*half0, &mut *half1) } else { (&*half1, &mut *half0) };
-        phase_one(tissue, src, PhaseOne { spring_forces, spring_energies, element_forces, element_energies }, false);
+        phase_one(tissue, src, PhaseOne { spring_forces, spring_energies, element_forces, element_energies });
         let view = View {
             uniforms,
             topology: &tissue.topology,
@@ -349,12 +321,7 @@ pub fn settle(
     }
     let half = (control.parity + control.iterations) % 2;
     let displacements = if half == 0 { &*half0 } else { &*half1 };
-    phase_one(
-        tissue,
-        displacements,
-        PhaseOne { spring_forces, spring_energies, element_forces, element_energies },
-        true,
-    );
+    phase_one(tissue, displacements, PhaseOne { spring_forces, spring_energies, element_forces, element_energies });
     let view = View {
         uniforms,
         topology: &tissue.topology,
