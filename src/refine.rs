@@ -3,7 +3,7 @@
 //!
 //! The networks are a learned inverse, and an inverse of a many-to-one map averages: on
 //! vectors they were not trained on, the face they regenerate misses the measured points by
-//! about a pixel. The face's [`LinearResponse`] projected into the neutral image gives, per
+//! one to two pixels (the open test: 1.8 px). The face's [`LinearResponse`] projected into the neutral image gives, per
 //! feature point, its image displacement per unit of each contraction (the columns of J).
 //! From the last settled state (displacements d₀ at the feature points, vector a), the
 //! displacements of a vector m are predicted as d₀ + J (m − a), and the refined vector is
@@ -13,9 +13,10 @@
 //! with d the measured displacements and m_net the networks' estimate: a damped Gauss–Newton
 //! step from the settled state, bounded to the contraction range, whose prior keeps
 //! contractions that the points cannot tell apart where the networks put them. The settle of
-//! m* then corrects what the linear prediction misses, and the next batch's prediction starts
-//! from that settled state. Solved by projected coordinate descent (the box-constrained
-//! quadratic is strictly convex, so the sweeps converge).
+//! m* then corrects what the linear prediction misses, the next batch is refined from that
+//! settled state, and each settle corrects J along the step it took ([`Refinement::learn`]).
+//! Solved by projected coordinate descent (the box-constrained quadratic is strictly convex,
+//! so the sweeps converge).
 
 use face::{Face, LinearResponse, MuscleVector};
 use glam::{Mat2, Vec2, Vec3};
