@@ -206,7 +206,7 @@ impl<'a> Sequence<'a> {
     /// Fits the face to the neutral frame's points.
     pub fn start(
         model: Model<'a>,
-        solver: Solver,
+        mut solver: Solver,
         neutral_frame: usize,
         neutral: &BTreeMap<u32, [f32; 2]>,
         smoothing: Option<OneEuroParams>,
@@ -260,7 +260,6 @@ impl<'a> Sequence<'a> {
             .map_err(|source| EstimateError::Axes { frame: neutral_frame, source })?;
         let neutral_pose = fit_head_pose(&face.tissue.rest_positions_cm, &neutral_px, None)
             .ok_or(EstimateError::Degenerate { frame: neutral_frame })?;
-        let mut solver = solver;
         let response = LinearResponse::measure(face, &mut solver)
             .map_err(|source| EstimateError::Solve { frame: neutral_frame, source })?;
         let refinement = Refinement::new(face, &response, camera, fit.model_to_image.matrix, &needed);
@@ -333,28 +332,25 @@ impl<'a> Sequence<'a> {
         if inputs.is_empty() {
             return Ok(Vec::new());
         }
-        let anchor = self.state.take().unwrap_or_else(|| Anchor {
+        let previous = self.state.take();
+        let anchor = previous.clone().unwrap_or_else(|| Anchor {
             state: TissueState::at_rest(&self.face.tissue),
             muscles: MuscleVector::neutral(&self.face.layout),
             features_px: vec![Vec2::ZERO; self.refinement.vertices().len()],
         });
-        let mut prepared: Vec<Prepared> = inputs.iter().map(|input| self.prepare(input, &anchor)).collect();
-        for p in &mut prepared {
-            p.muscles = if self.refine {
-                self.refinement.refine(&p.network, &anchor.muscles, &anchor.features_px, &p.measured_px)
-            } else {
-                p.network.clone()
-            };
-            if let Some(smoother) = &mut self.smoother {
-                smoother.filter(&mut p.muscles, p.time_s);
-            }
-        }
+        let pose_shape_cm = self.pose_shape_cm(&anchor.state);
+        let prepared: Vec<Prepared> = inputs.iter().map(|input| self.prepare(input, &anchor, &pose_shape_cm)).collect();
         let drives: Vec<Drive> = prepared.iter().map(|p| self.face.drive(&p.muscles)).collect();
-        let mut states = vec![anchor.state.clone(); inputs.len()];
+        // The first batch has no settled state to start from: each frame starts where its
+        // jaw carries the skin.
+        let mut states: Vec<TissueState> = match &previous {
+            Some(previous) => vec![previous.state.clone(); inputs.len()],
+            None => drives.iter().map(|d| self.face.start_state(d)).collect(),
+        };
         let reports = match self.solver.settle_batch(&mut states, &drives) {
             Ok(reports) => reports,
             Err(source) => {
-                self.state = Some(anchor);
+                self.state = previous;
                 let frame = source.simulation().map_or(inputs[0].frame, |b| inputs[b].frame);
                 return Err(EstimateError::Solve { frame, source });
             }
@@ -382,6 +378,20 @@ impl<'a> Sequence<'a> {
         Ok(results)
     }
 
+    /// The shape the head pose is fitted to: the rest face moved [`POSE_SHAPE_SHARE`] of the
+    /// way to `regenerated` (cm).
+    fn pose_shape_cm(&self, regenerated: &TissueState) -> Vec<[f32; 3]> {
+        self.face
+            .tissue
+            .rest_positions_cm
+            .iter()
+            .zip(&regenerated.positions_cm)
+            .map(|(&rest, &now)| {
+                (Vec3::from(rest) + POSE_SHAPE_SHARE * (Vec3::from(now) - Vec3::from(rest))).to_array()
+            })
+            .collect()
+    }
+
     /// The refinement's feature points' displacements from rest in `state`, carried into the
     /// neutral image (px).
     fn feature_displacements_px(&self, state: &TissueState) -> Vec<Vec2> {
@@ -399,20 +409,11 @@ impl<'a> Sequence<'a> {
             .collect()
     }
 
-    /// Head pose and muscle vector of one frame.
-    fn prepare(&mut self, input: &FrameInput, anchor: &Anchor) -> Prepared {
+    /// Head pose and muscle vector of one frame: the networks' estimate, refined from
+    /// `anchor` (see [`crate::refine`]) and smoothed; the pose fitted to `pose_shape_cm`.
+    fn prepare(&mut self, input: &FrameInput, anchor: &Anchor, pose_shape_cm: &[[f32; 3]]) -> Prepared {
         let points: BTreeMap<u32, Vec2> = input.points.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect();
-        let shape: Vec<[f32; 3]> = self
-            .face
-            .tissue
-            .rest_positions_cm
-            .iter()
-            .zip(&anchor.state.positions_cm)
-            .map(|(&rest, &now)| {
-                (Vec3::from(rest) + POSE_SHAPE_SHARE * (Vec3::from(now) - Vec3::from(rest))).to_array()
-            })
-            .collect();
-        let pose = fit_head_pose(&shape, &points, Some(&self.neutral_pose)).unwrap_or(self.neutral_pose);
+        let pose = fit_head_pose(pose_shape_cm, &points, Some(&self.neutral_pose)).unwrap_or(self.neutral_pose);
         let head_motion = HeadMotion::new(self.neutral_pose, pose);
         let rest = &self.face.tissue.rest_positions_cm;
         let measured = |v: u32| -> Option<Vec2> {
@@ -432,8 +433,16 @@ impl<'a> Sequence<'a> {
         let displacement =
             |v: u32| if self.neutral_px.contains_key(&v) { measured(v) } else { interpolated(v) }.unwrap_or(Vec2::ZERO);
         let network = self.estimator.estimate(self.face, &self.axes, displacement);
-        let measured_px = self.refinement.vertices().iter().map(|&v| displacement(v)).collect();
-        Prepared { muscles: network.clone(), network, measured_px, head_motion, time_s: input.time_s }
+        let mut muscles = if self.refine {
+            let measured_px: Vec<Vec2> = self.refinement.vertices().iter().map(|&v| displacement(v)).collect();
+            self.refinement.refine(&network, &anchor.muscles, &anchor.features_px, &measured_px)
+        } else {
+            network
+        };
+        if let Some(smoother) = &mut self.smoother {
+            smoother.filter(&mut muscles, input.time_s);
+        }
+        Prepared { muscles, head_motion }
     }
 
     /// The regenerated face of one frame, in the input image, and its error.
@@ -481,8 +490,8 @@ pub struct FrameInput<'p> {
     pub time_s: f32,
 }
 
-/// Where the next batch's predictions start: a settled state, its vector, and its feature
-/// points' displacements in the neutral image (px, in the refinement's vertex order).
+/// What the next batch is refined from and settled from: a settled state, its vector, and its
+/// feature points' displacements in the neutral image (px, in the refinement's vertex order).
 #[derive(Clone, Debug)]
 struct Anchor {
     state: TissueState,
@@ -491,14 +500,8 @@ struct Anchor {
 }
 
 struct Prepared {
-    /// The networks' estimate.
-    network: MuscleVector,
-    /// The refinement's feature points' measured displacements (neutral image, px).
-    measured_px: Vec<Vec2>,
     /// The vector settled: refined and smoothed.
     muscles: MuscleVector,
-    /// The frame's time (s), for the smoothing.
-    time_s: f32,
     head_motion: HeadMotion,
 }
 

@@ -101,17 +101,16 @@ impl Refinement {
     /// The refinement of a given J (per vertex, per variable, px per unit of contraction).
     fn with_jacobian(vertices: &[u32], jacobian_px: Vec<Vec<Vec2>>) -> Self {
         let variables = jacobian_px.first().map_or(0, Vec::len);
+        // The mean diagonal of JᵀJ: the mean over variables of the squared column lengths.
+        let mean_diagonal =
+            jacobian_px.iter().flatten().map(|j| j.length_squared()).sum::<f32>() / variables.max(1) as f32;
         let mut refinement = Self {
             vertices: vertices.to_vec(),
             measured_jacobian_px: jacobian_px.clone(),
             jacobian_px,
             normal: Vec::new(),
-            lambda: 0.0,
+            lambda: PRIOR_WEIGHT * mean_diagonal.max(1e-6),
         };
-        refinement.form_normal();
-        let mean_diagonal =
-            (0..variables).map(|i| refinement.normal[i * variables + i]).sum::<f32>() / variables.max(1) as f32;
-        refinement.lambda = PRIOR_WEIGHT * mean_diagonal.max(1e-6);
         refinement.form_normal();
         refinement
     }
