@@ -2,7 +2,7 @@
 //! through another camera pose and a head that moves, estimated back into muscles.
 
 use glam::{Mat2, Vec2};
-use muscle_face::estimate::{EstimateError, INTERPOLATION_RADIUS_CM, Model, Sequence};
+use muscle_face::estimate::{EstimateError, FrameResult, INTERPOLATION_RADIUS_CM, Model, Sequence};
 use muscle_face::fitting::Affine2;
 use muscle_face::patterns;
 use muscle_face::tracks::IBUG68_TO_MEDIAPIPE;
@@ -83,13 +83,8 @@ fn unseen_blend(f: &Fixture, strengths: &[f32]) -> (Vec<face::MuscleVector>, Vec
     (truth, frames)
 }
 
-/// Per frame the feature-point error (px) and the muscle error of estimating `frames`.
-fn estimate(
-    f: &Fixture,
-    frames: &[BTreeMap<u32, [f32; 2]>],
-    truth: &[face::MuscleVector],
-    refine: bool,
-) -> Vec<(f32, f32)> {
+/// `frames` estimated from the first, refined or as the networks give it.
+fn run(f: &Fixture, frames: &[BTreeMap<u32, [f32; 2]>], refine: bool) -> Vec<FrameResult> {
     let model = Model { face: &f.face, features: &f.features, estimator: &f.estimator, camera: &f.camera };
     let solver = tissue::Solver::new(f.face.tissue.clone(), gpu::Backend::Cpu);
     let sequence = Sequence::start(model, solver, 0, &frames[0], None).unwrap();
@@ -99,12 +94,21 @@ fn estimate(
         sequence.fit().affine_residual_px
     );
     let mut sequence = if refine { sequence } else { sequence.network_only() };
-    frames
+    frames.iter().enumerate().map(|(k, points)| sequence.frame(k, points, k as f32 / 30.0).unwrap()).collect()
+}
+
+/// Per frame the feature-point error (px) and the muscle error of estimating `frames`.
+fn estimate(
+    f: &Fixture,
+    frames: &[BTreeMap<u32, [f32; 2]>],
+    truth: &[face::MuscleVector],
+    refine: bool,
+) -> Vec<(f32, f32)> {
+    run(f, frames, refine)
         .iter()
         .zip(truth)
         .enumerate()
-        .map(|(k, (points, truth))| {
-            let result = sequence.frame(k, points, k as f32 / 30.0).unwrap();
+        .map(|(k, (result, truth))| {
             let muscle_error = mean_abs(&result.muscles, truth);
             eprintln!(
                 "refine {refine}, frame {k}: feature-point error {:.3} px, muscle error {muscle_error:.4}",
@@ -149,6 +153,31 @@ fn refining_the_networks_estimate_against_the_points_brings_the_regenerated_face
         mean(&refined),
         mean(&network)
     );
+}
+
+/// A face further from the camera is the same face: the same track at 0.6 times the size
+/// gives the same muscle curves and errors 0.6 times as large. Nothing in the pipeline may
+/// count in pixels where it should count in the face's own size.
+#[test]
+fn a_face_further_from_the_camera_gives_the_same_muscles_and_proportionally_smaller_errors() {
+    let f = fixture();
+    let (_, near) = unseen_blend(&f, &[0.0, 0.45, 0.85]);
+    let centre = Vec2::new(320.0, 240.0);
+    let far: Vec<BTreeMap<u32, [f32; 2]>> = near
+        .iter()
+        .map(|points| points.iter().map(|(&v, &p)| (v, (centre + 0.6 * (Vec2::from(p) - centre)).to_array())).collect())
+        .collect();
+    for (k, (n, r)) in run(&f, &near, true).iter().zip(run(&f, &far, true)).enumerate() {
+        let difference = mean_abs(&n.muscles, &r.muscles);
+        assert!(difference < 0.005, "frame {k}: the muscles differ by {difference} on average");
+        let expected_px = 0.6 * n.feature_error_px;
+        assert!(
+            (r.feature_error_px - expected_px).abs() < 0.05 + 0.05 * expected_px,
+            "frame {k}: {:.3} px far, {:.3} px near",
+            r.feature_error_px,
+            n.feature_error_px
+        );
+    }
 }
 
 /// A feature point the input does not measure on the neutral frame moves with the measured
