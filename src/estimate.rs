@@ -4,9 +4,9 @@
 //! little), take every point's displacement from the neutral frame, normalise it in the §3-5
 //! axes of the neutral frame, run the three region networks, refine their estimate against
 //! the measured displacements (see [`crate::refine`]), settle the tissue for the resulting
-//! muscle vector (warm-started from the previous frame), project the regenerated skin
-//! through the model camera and the neutral fit, put the head motion back, and measure the
-//! distance to what was seen at the feature points.
+//! muscle vector (warm-started from the last frame of the batch before), project the
+//! regenerated skin through the model camera and the neutral fit, put the head motion back,
+//! and measure the distance to what was seen at the feature points.
 
 use crate::fitting::{Affine2, AffineCamera, HeadMotion, STABLE_VERTICES, fit_similarity};
 use crate::networks::{Estimator, FaceAxes};
@@ -364,9 +364,9 @@ impl<'a> Sequence<'a> {
             })
             .collect();
         if self.refine {
-            for s in &settled {
-                self.refinement.learn(&anchor.muscles, &anchor.features_px, &s.muscles, &s.features_px);
-            }
+            let settles: Vec<(&MuscleVector, &[Vec2])> =
+                settled.iter().map(|s| (&s.muscles, s.features_px.as_slice())).collect();
+            self.refinement.learn(&anchor.muscles, &anchor.features_px, &settles);
         }
         let results = inputs
             .iter()

@@ -3,8 +3,9 @@
 //!
 //! The networks are a learned inverse, and an inverse of a many-to-one map averages: on
 //! vectors they were not trained on, the face they regenerate misses the measured points by
-//! one to two pixels (the open test: 1.8 px). The face's [`LinearResponse`] projected into the neutral image gives, per
-//! feature point, its image displacement per unit of each contraction (the columns of J).
+//! one to two pixels (the open test: 1.8 px). The face's [`LinearResponse`] projected into
+//! the neutral image gives, per feature point, its image displacement per unit of each
+//! contraction (the columns of J).
 //! From the last settled state (displacements d₀ at the feature points, vector a), the
 //! displacements of a vector m are predicted as d₀ + J (m − a), and the refined vector is
 //!
@@ -41,6 +42,11 @@ pub const SECANT_RETENTION: f32 = 0.99;
 /// A muscle vector as the refinement's variables: contractions, then the jaw, clamped.
 fn pack(m: &MuscleVector) -> Vec<f32> {
     m.contractions.iter().chain([&m.jaw]).map(|c| c.clamp(0.0, 1.0)).collect()
+}
+
+/// The change of the variables from `from` to `to`.
+fn step(from: &MuscleVector, to: &MuscleVector) -> Vec<f32> {
+    pack(to).iter().zip(pack(from)).map(|(b, a)| b - a).collect()
 }
 
 /// One vertex's row of J times a vector of the variables: its displacement (px).
@@ -132,26 +138,30 @@ impl Refinement {
         self.normal = normal;
     }
 
-    /// Corrects J with a settle's outcome (Broyden's update): the vector moved from `from` to
-    /// `to` and the settled feature displacements from `from_px` to `to_px`, so J is changed,
-    /// least in the Frobenius norm, to take the one step to the other. The response of the
-    /// face stiffens as springs pass their knee, and muscles acting together move it less
-    /// than the sum of their single responses; the update keeps J true near where the face
-    /// is. Steps shorter than [`MIN_SECANT_STEP`] carry more solver tolerance than response
-    /// and are skipped; older corrections fade (see [`SECANT_RETENTION`]).
-    pub fn learn(&mut self, from: &MuscleVector, from_px: &[Vec2], to: &MuscleVector, to_px: &[Vec2]) {
-        let step: Vec<f32> = pack(to).iter().zip(pack(from)).map(|(b, a)| b - a).collect();
-        let length2: f32 = step.iter().map(|s| s * s).sum();
-        if length2 < MIN_SECANT_STEP * MIN_SECANT_STEP {
-            return;
-        }
-        for (((row, measured), &a), &b) in
-            self.jacobian_px.iter_mut().zip(&self.measured_jacobian_px).zip(from_px).zip(to_px)
-        {
-            let predicted = row_times(row, &step);
-            let miss = (b - a - predicted) / length2;
-            for ((j, &s), m) in row.iter_mut().zip(&step).zip(measured) {
-                *j = *m + SECANT_RETENTION * (*j + s * miss - *m);
+    /// Corrects J with the settles of a batch refined from one anchor (Broyden's update, one
+    /// settle after the other): from vector `from` with settled feature displacements
+    /// `from_px`, each settle moved to its vector and displacements, so J is changed, least in
+    /// the Frobenius norm, to take that step to the other. The response of the face stiffens
+    /// as springs pass their knee, and muscles acting together move it less than the sum of
+    /// their single responses; the update keeps J true near where the face is. Steps shorter
+    /// than [`MIN_SECANT_STEP`] carry more solver tolerance than response and are skipped;
+    /// older corrections fade (see [`SECANT_RETENTION`]). The normal matrix is formed once,
+    /// after the batch.
+    pub fn learn(&mut self, from: &MuscleVector, from_px: &[Vec2], settles: &[(&MuscleVector, &[Vec2])]) {
+        for &(to, to_px) in settles {
+            let step = step(from, to);
+            let length2: f32 = step.iter().map(|s| s * s).sum();
+            if length2 < MIN_SECANT_STEP * MIN_SECANT_STEP {
+                continue;
+            }
+            for (((row, measured), &a), &b) in
+                self.jacobian_px.iter_mut().zip(&self.measured_jacobian_px).zip(from_px).zip(to_px)
+            {
+                let predicted = row_times(row, &step);
+                let miss = (b - a - predicted) / length2;
+                for ((j, &s), m) in row.iter_mut().zip(&step).zip(measured) {
+                    *j = *m + SECANT_RETENTION * (*j + s * miss - *m);
+                }
             }
         }
         self.form_normal();
@@ -165,7 +175,7 @@ impl Refinement {
     /// The first-order prediction of the feature displacements of vector `to`, from the
     /// settled displacements `from_px` of vector `from`: d₀ + J (to − from), px.
     pub fn predict_px(&self, from: &MuscleVector, from_px: &[Vec2], to: &MuscleVector) -> Vec<Vec2> {
-        let step: Vec<f32> = pack(to).iter().zip(pack(from)).map(|(b, a)| b - a).collect();
+        let step = step(from, to);
         self.jacobian_px.iter().zip(from_px).map(|(row, &d0)| d0 + row_times(row, &step)).collect()
     }
 
@@ -278,7 +288,7 @@ mod tests {
         // A direction orthogonal to the step (which is +0.3 on variables 0 and 2).
         let side = vector([0.4, 0.2, 0.1, 0.5, 0.1]);
         let side_before = r.predict_px(&from, &from_px, &side);
-        r.learn(&from, &from_px, &to, &to_px);
+        r.learn(&from, &from_px, &[(&to, &to_px)]);
         let after = miss(&r);
         assert!(after <= (1.0 - SECANT_RETENTION) * before * 1.001 + 1e-4, "miss {before} -> {after}");
         for (a, b) in r.predict_px(&from, &from_px, &side).iter().zip(&side_before) {
@@ -292,7 +302,7 @@ mod tests {
         let from = vector([0.2; 5]);
         let to = vector([0.2 + 0.5 * MIN_SECANT_STEP, 0.2, 0.2, 0.2, 0.2]);
         let before = r.jacobian_px.clone();
-        r.learn(&from, &[Vec2::ZERO; 12], &to, &[Vec2::ONE; 12]);
+        r.learn(&from, &[Vec2::ZERO; 12], &[(&to, &[Vec2::ONE; 12])]);
         assert_eq!(r.jacobian_px, before);
     }
 }

@@ -48,7 +48,7 @@ fn mean_abs(a: &face::MuscleVector, b: &face::MuscleVector) -> f32 {
     sum / (a.contractions.len() + 1) as f32
 }
 
-/// An unseen blend of happiness and surprise at strengths 0, 0.45 and 0.85, and its tracks
+/// An unseen blend of happiness and surprise at the given strengths, and its tracks
 /// seen through another person's framing with a head that turns and shifts a little.
 fn unseen_blend(f: &Fixture, strengths: &[f32]) -> (Vec<face::MuscleVector>, Vec<BTreeMap<u32, [f32; 2]>>) {
     let happiness = &f.presets.get("happiness").unwrap().muscles;
