@@ -409,34 +409,30 @@ fn settle(@builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_ind
     var bad = 0u;
     for (var i = lane; i < uniforms.node_count; i += WORKGROUP_SIZE) {
         let info = node_static[i];
-        if (info.layer == LAYER_SKULL) {
-            // A skull node does not move, but its share of the springs and prisms it anchors
-            // is energy too: without it the sum is not the potential the steps descend, and a
-            // warm start can seem to climb.
-            let e = node_force(half, b, i, true).energy;
-            if (!(abs(e) < 3.0e38)) {
-                bad = 1u;
-            } else {
-                energy += e;
-            }
-        } else {
-            let nf = node_force(half, b, i, true);
-            let u = state[(2u * uniforms.batch_size + b) * uniforms.node_count + i].xyz;
-            let residual = length(nf.force);
-            let step = length(u);
-            var kinetic_mass = info.mass_kg / (100.0 * uniforms.time_step_s * uniforms.time_step_s);
+        // A skull node does not move, but its share of the springs and prisms it anchors is
+        // energy too: without it the sum is not the potential the steps descend, and a warm
+        // start can seem to climb. It has no residual and no step.
+        let nf = node_force(half, b, i, true);
+        var residual = 0.0;
+        var u = vec3<f32>(0.0);
+        var kinetic_mass = 0.0;
+        if (info.layer != LAYER_SKULL) {
+            residual = length(nf.force);
+            u = state[(2u * uniforms.batch_size + b) * uniforms.node_count + i].xyz;
+            kinetic_mass = info.mass_kg / (100.0 * uniforms.time_step_s * uniforms.time_step_s);
             if (uniforms.mode == 1u) {
                 kinetic_mass = nf.stiffness / uniforms.relaxation;
             }
-            let e = nf.energy + 0.5 * kinetic_mass * dot(u, u);
-            // NaN fails every comparison; infinity is caught by the bound.
-            if (!(residual < 3.0e38) || !(abs(e) < 3.0e38) || !(step < 3.0e38)) {
-                bad = 1u;
-            } else {
-                max_residual = max(max_residual, residual);
-                max_step = max(max_step, step);
-                energy += e;
-            }
+        }
+        let step = length(u);
+        let e = nf.energy + 0.5 * kinetic_mass * dot(u, u);
+        // NaN fails every comparison; infinity is caught by the bound.
+        if (!(residual < 3.0e38) || !(abs(e) < 3.0e38) || !(step < 3.0e38)) {
+            bad = 1u;
+        } else {
+            max_residual = max(max_residual, residual);
+            max_step = max(max_step, step);
+            energy += e;
         }
     }
     reduce_max[lane] = max_residual;

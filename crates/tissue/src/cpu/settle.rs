@@ -337,23 +337,18 @@ pub fn settle(
     #[allow(clippy::needless_range_loop)] // i indexes several arrays, as in the kernel
     for i in 0..node_count {
         let info = &view.node_static[i];
-        if info.layer == LAYER_SKULL {
-            let e = node_force(&view, displacements, i, true).energy;
-            if !e.is_finite() {
-                report.non_finite = 1;
-            } else {
-                report.energy_n_cm += e;
-            }
-            continue;
-        }
+        // A skull node has energy (its share of what it anchors) but no residual or step.
         let nf = node_force(&view, displacements, i, true);
-        let u = xyz(steps_cm[i]);
-        let residual = nf.force.length();
-        let step = u.length();
-        let mut kinetic_mass = info.mass_kg / (100.0 * uniforms.time_step_s * uniforms.time_step_s);
-        if uniforms.mode == 1 {
-            kinetic_mass = nf.stiffness / uniforms.relaxation;
+        let (mut residual, mut u, mut kinetic_mass) = (0.0, Vec3::ZERO, 0.0);
+        if info.layer != LAYER_SKULL {
+            residual = nf.force.length();
+            u = xyz(steps_cm[i]);
+            kinetic_mass = info.mass_kg / (100.0 * uniforms.time_step_s * uniforms.time_step_s);
+            if uniforms.mode == 1 {
+                kinetic_mass = nf.stiffness / uniforms.relaxation;
+            }
         }
+        let step = u.length();
         let e = nf.energy + 0.5 * kinetic_mass * u.dot(u);
         if !(residual.is_finite() && e.is_finite() && step.is_finite()) {
             report.non_finite = 1;
