@@ -169,3 +169,28 @@ pub fn region_patterns(
         })
         .collect()
 }
+
+/// The loss metric of a region's network (see `mlp::TrainConfig::output_metric`): JᵀJ of the
+/// feature points' response to the network's outputs, so that an output error costs the
+/// squared pixels it moves the points by, plus `ridge` times its mean diagonal on the diagonal,
+/// so that combinations the points cannot see still cost a little. `jacobian_px` is
+/// [`crate::refine::jacobian_px`] of every feature point (px per unit of contraction; the jaw
+/// is its last variable).
+pub fn output_metric(network: &RegionNetwork, jacobian_px: &[Vec<Vec2>], ridge: f32) -> Vec<f32> {
+    let jaw = jacobian_px.first().map_or(0, |row| row.len().saturating_sub(1));
+    let columns: Vec<usize> = network.muscles.iter().copied().chain(network.outputs_jaw.then_some(jaw)).collect();
+    let m = columns.len();
+    let mut metric = vec![0.0f32; m * m];
+    for row in jacobian_px {
+        for (a, &i) in columns.iter().enumerate() {
+            for (b, &j) in columns.iter().enumerate() {
+                metric[a * m + b] += row[i].dot(row[j]);
+            }
+        }
+    }
+    let mean_diagonal = (0..m).map(|a| metric[a * m + a]).sum::<f32>() / m.max(1) as f32;
+    for a in 0..m {
+        metric[a * m + a] += ridge * mean_diagonal;
+    }
+    metric
+}

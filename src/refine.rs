@@ -54,6 +54,38 @@ fn row_times(row: &[Vec2], x: &[f32]) -> Vec2 {
     row.iter().zip(x).fold(Vec2::ZERO, |sum, (j, &xi)| sum + xi * *j)
 }
 
+/// J: per vertex of `vertices`, per variable of `response` (muscles in layout order, then the
+/// jaw), its image displacement per unit of contraction (px) at rest, seen through `camera`
+/// with model image displacements carried into the image by `model_to_image`.
+pub fn jacobian_px(
+    face: &Face,
+    response: &LinearResponse,
+    camera: &Camera,
+    model_to_image: Mat2,
+    vertices: &[u32],
+) -> Vec<Vec<Vec2>> {
+    let rest = &face.tissue.surface.positions_cm;
+    // The projection's derivative along each field, by central differences (cm).
+    let h = 0.01;
+    vertices
+        .iter()
+        .map(|&v| {
+            let at = Vec3::from(rest[v as usize]);
+            (0..response.variables())
+                .map(|i| {
+                    let d = response.field(i)[v as usize];
+                    let plus = camera.project((at + h * d).to_array());
+                    let minus = camera.project((at - h * d).to_array());
+                    match (plus, minus) {
+                        (Some(p), Some(m)) => model_to_image * ((Vec2::from(p) - Vec2::from(m)) / (2.0 * h)),
+                        _ => Vec2::ZERO,
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
 /// The projected response of the feature points and the normal matrix of the refinement.
 #[derive(Clone, Debug)]
 pub struct Refinement {
@@ -80,28 +112,7 @@ impl Refinement {
         model_to_image: Mat2,
         vertices: &[u32],
     ) -> Self {
-        let rest = &face.tissue.surface.positions_cm;
-        let variables = response.variables();
-        // The projection's derivative along each field, by central differences (cm).
-        let h = 0.01;
-        let jacobian_px: Vec<Vec<Vec2>> = vertices
-            .iter()
-            .map(|&v| {
-                let at = Vec3::from(rest[v as usize]);
-                (0..variables)
-                    .map(|i| {
-                        let d = response.field(i)[v as usize];
-                        let plus = camera.project((at + h * d).to_array());
-                        let minus = camera.project((at - h * d).to_array());
-                        match (plus, minus) {
-                            (Some(p), Some(m)) => model_to_image * ((Vec2::from(p) - Vec2::from(m)) / (2.0 * h)),
-                            _ => Vec2::ZERO,
-                        }
-                    })
-                    .collect()
-            })
-            .collect();
-        Self::with_jacobian(vertices, jacobian_px)
+        Self::with_jacobian(vertices, jacobian_px(face, response, camera, model_to_image, vertices))
     }
 
     /// The refinement of a given J (per vertex, per variable, px per unit of contraction).

@@ -20,10 +20,11 @@ struct Args {
     /// Which training set (see `PatternSet`).
     #[arg(long, value_enum, default_value_t = PatternSet::Rich)]
     patterns: PatternSet,
-    /// Random mixtures per region added by `--patterns rich`.
-    #[arg(long, default_value_t = 300)]
+    /// Random mixtures of muscles and presets over the whole face added by `--patterns rich`,
+    /// shared by the three regions.
+    #[arg(long, default_value_t = 900)]
     mixtures: usize,
-    /// Seed of the network initialisation, the data split and the mixtures.
+    /// Seed of the network initialisation, the shuffles and the mixtures.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Random unseen muscle vectors for the open test.
@@ -34,8 +35,39 @@ struct Args {
     dry_run: bool,
 }
 
-/// How often the rich set repeats the paper's patterns.
-const PAPER_REPEATS_IN_RICH: usize = 3;
+/// Hidden units per hidden layer of the forehead and mouth networks: twice the paper's 20 and
+/// 60. With the rich set, the paper's sizes leave the closed test at 0.04–0.12 px; these meet
+/// Table 1 and infer in a few µs.
+const FOREHEAD_HIDDEN: usize = 40;
+const MOUTH_HIDDEN: usize = 120;
+
+/// The weight of each of the paper's patterns among the rich set's mixtures: 143 patterns of
+/// weight 32 weigh five times the 900 mixtures, which keeps the trained actions exact while
+/// the mixtures teach the regions between them.
+const PAPER_WEIGHT_IN_RICH: f32 = 32.0;
+
+/// The loss metric's ridge (see `patterns::output_metric`): the squared muscle error's share
+/// beside the squared pixel error. J is measured at rest, and at full strength some
+/// combinations it cannot see move the points after all; 0.2 keeps them small (0.01 left the
+/// closed test at 0.08–0.16 px).
+const METRIC_RIDGE: f32 = 0.2;
+
+/// How the networks are trained. No validation split: on mixtures, whose inverse is not
+/// unique, the validation loss is lowest long before the paper's patterns are learned; the
+/// unseen muscle vectors printed at the end are the held-out test instead. Mini-batch Adam
+/// with a step size that decays, then full-batch L-BFGS to the minimum.
+fn train_config(seed: u64, metric: Vec<f32>) -> mlp::TrainConfig {
+    mlp::TrainConfig {
+        seed,
+        epochs: 500,
+        epochs_per_stage: 30,
+        validation_fraction: 0.0,
+        cosine_decay: true,
+        polish_iterations: 1000,
+        output_metric: Some(metric),
+        ..Default::default()
+    }
+}
 
 /// The paper's Table 1 (closed test, px).
 const PAPER_TABLE_1: [(&str, f32); 6] =
@@ -113,51 +145,67 @@ fn main() -> Result<()> {
     let neutral_px = patterns::neutral_projection(&face, &camera);
     let axes = patterns::face_axes(&features, &neutral_px)?;
 
-    // Every region's actions, simulated in one batch.
-    let mut per_region: Vec<(Region, Vec<Action>)> = Region::ALL
-        .iter()
-        .map(|&region| {
-            let mut actions = patterns::paper_actions(&face, &presets, region);
-            if args.patterns == PatternSet::Rich {
-                let seed = args.seed * 1000 + region as u64;
-                actions.extend(patterns::random_vectors(&face, &presets, args.mixtures, seed));
-            }
-            (region, actions)
-        })
-        .collect();
-    let all: Vec<Action> = per_region.iter().flat_map(|(_, a)| a.iter().cloned()).collect();
+    // Every region's own actions and the mixtures all regions share, simulated in one batch.
+    let per_region: Vec<(Region, Vec<Action>)> =
+        Region::ALL.iter().map(|&region| (region, patterns::paper_actions(&face, &presets, region))).collect();
+    let mixtures = match args.patterns {
+        PatternSet::Rich => patterns::random_vectors(&face, &presets, args.mixtures, args.seed * 1000),
+        PatternSet::Paper => Vec::new(),
+    };
+    let all: Vec<Action> =
+        per_region.iter().flat_map(|(_, a)| a.iter().cloned()).chain(mixtures.iter().cloned()).collect();
     let simulate_started = Instant::now();
     let projected = patterns::simulate(&face, &mut solver, &camera, &all)?;
+    let response = face::LinearResponse::measure(&face, &mut solver)?;
     let simulate_s = simulate_started.elapsed().as_secs_f64();
+    let feature_vertices: Vec<u32> = features.points.iter().map(|p| p.vertex).collect();
+    let jacobian_px =
+        muscle_face::refine::jacobian_px(&face, &response, &camera, glam::Mat2::IDENTITY, &feature_vertices);
+    let mixtures_px = &projected[all.len() - mixtures.len()..];
 
     let train_started = Instant::now();
-    let mut networks = Vec::new();
+    let mut jobs = Vec::new();
     let mut offset = 0;
     let mut pattern_counts = Vec::new();
-    for (region, actions) in &mut per_region {
+    for (region, actions) in &per_region {
         let (inputs, outputs) = region_names(&face, &features, *region);
-        let hidden = if *region == Region::Mouth { 60 } else { 20 };
+        let hidden = if *region == Region::Mouth { MOUTH_HIDDEN } else { FOREHEAD_HIDDEN };
         let network = mlp::Network::paper(inputs.len(), hidden, outputs.len(), args.seed + *region as u64)?
             .with_names(inputs, outputs)?;
-        let mut wired = RegionNetwork::wire(&face, &features, *region, network, region.name())?;
-        let mut patterns =
+        let wired = RegionNetwork::wire(&face, &features, *region, network, region.name())?;
+        let paper =
             patterns::region_patterns(&wired, &axes, &neutral_px, actions, &projected[offset..offset + actions.len()]);
-        if args.patterns == PatternSet::Rich {
-            // The paper's patterns come first; repeated, they keep their weight among the
-            // mixtures.
-            let paper_count = patterns::paper_actions(&face, &presets, *region).len();
-            let paper: Vec<mlp::Pattern> = patterns[..paper_count].to_vec();
-            for _ in 1..PAPER_REPEATS_IN_RICH {
-                patterns.extend(paper.iter().cloned());
-            }
-        }
+        let patterns = match args.patterns {
+            PatternSet::Paper => paper,
+            PatternSet::Rich => paper
+                .into_iter()
+                .map(|p| p.with_weight(PAPER_WEIGHT_IN_RICH))
+                .chain(patterns::region_patterns(&wired, &axes, &neutral_px, &mixtures, mixtures_px))
+                .collect(),
+        };
         offset += actions.len();
         pattern_counts.push(patterns.len());
-        let config = mlp::TrainConfig { seed: args.seed, epochs: 8000, patience: 1000, ..Default::default() };
-        wired.network.train(&patterns, &config).with_context(|| format!("training the {} network", region.name()))?;
-        networks.push(wired);
+        let config = train_config(args.seed, patterns::output_metric(&wired, &jacobian_px, METRIC_RIDGE));
+        jobs.push((wired, patterns, config));
     }
+    // The three networks train side by side, each on one thread, so each is reproducible.
+    let networks = std::thread::scope(|scope| {
+        let handles: Vec<_> = jobs
+            .into_iter()
+            .map(|(mut wired, patterns, config)| {
+                scope.spawn(move || {
+                    let report = wired
+                        .network
+                        .train(&patterns, &config)
+                        .with_context(|| format!("training the {} network", wired.region.name()))?;
+                    anyhow::Ok((wired, report))
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().expect("a training thread panicked")).collect::<Result<Vec<_>>>()
+    })?;
     let train_s = train_started.elapsed().as_secs_f64();
+    let (networks, reports): (Vec<RegionNetwork>, Vec<mlp::TrainReport>) = networks.into_iter().unzip();
     let estimator = Estimator { networks };
 
     if !args.dry_run {
@@ -195,6 +243,20 @@ fn main() -> Result<()> {
         all.len()
     );
     println!("solver: {}", solver.backend_name());
+    for (network, report) in estimator.networks.iter().zip(&reports) {
+        let sizes: Vec<String> = std::iter::once(network.network.input_count())
+            .chain(network.network.layers().iter().map(|l| l.outputs()))
+            .map(|n| n.to_string())
+            .collect();
+        let epochs: usize = report.stages.iter().map(|s| s.epochs).sum();
+        println!(
+            "{} network {}: {epochs} epochs, then {} L-BFGS iterations; training loss {:.2e}",
+            network.region.name(),
+            sizes.join("-"),
+            report.polish_iterations,
+            report.training_loss
+        );
+    }
     println!(
         "simulating patterns: {simulate_s:.1} s; training three networks: {train_s:.1} s; total so far {:.1} s",
         started.elapsed().as_secs_f64()

@@ -8,9 +8,12 @@ use crate::{Face, MuscleVector};
 use glam::Vec3;
 use tissue::{SolveError, Solver};
 
-/// The contraction (and jaw opening) each response is measured at: the middle of the range,
-/// where estimated contractions mostly lie, so the secant is close to the tangent there.
-pub const RESPONSE_CONTRACTION: f32 = 0.5;
+/// The contraction (and jaw opening) each response is measured at. The tissue's springs are
+/// soft below their knee and stiffen past it, so a secant taken further out under-predicts
+/// small movements: from rest to a blend at 0.15 of its strength, the secant at 0.5 made the
+/// refined face miss the points by 0.27 px where the networks alone missed by 0.13; at 0.25
+/// by 0.14, with stronger frames, the real track and the open test unchanged.
+pub const RESPONSE_CONTRACTION: f32 = 0.25;
 
 /// Per muscle and the jaw, the displacement of every node per unit of contraction (cm).
 #[derive(Clone, Debug)]

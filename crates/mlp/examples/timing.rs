@@ -1,4 +1,5 @@
-//! Prints a table of inference and training times for the paper's network sizes.
+//! Prints a table of inference and training times for the paper's network sizes and for the
+//! sizes the project ships (twice the paper's hidden units; see the `train` binary).
 //!
 //! `cargo run --release -p mlp --example timing`
 
@@ -59,8 +60,14 @@ fn synthetic_patterns(inputs: usize, outputs: usize) -> Vec<Pattern> {
 }
 
 fn main() {
-    println!("{:<24} {:>16} {:>16}", "network", "inference", "training (143)");
-    for (name, inputs, hidden, outputs) in [("forehead 16-20-20-8", 16, 20, 8), ("mouth 52-60-60-28", 52, 60, 28)] {
+    println!("{:<28} {:>16} {:>16}", "network", "inference", "training (143)");
+    let sizes = [
+        ("forehead 16-20-20-8", 16, 20, 8),
+        ("mouth 52-60-60-28", 52, 60, 28),
+        ("shipped forehead 16-40-40-6", 16, 40, 6),
+        ("shipped mouth 52-120-120-28", 52, 120, 28),
+    ];
+    for (name, inputs, hidden, outputs) in sizes {
         let mut network = Network::paper(inputs, hidden, outputs, 1).expect("sizes are positive");
         let patterns = synthetic_patterns(inputs, outputs);
         let start = Instant::now();
@@ -69,7 +76,7 @@ fn main() {
         let per_call = inference_time(&network);
         let epochs: usize = report.stages.iter().map(|s| s.epochs).sum();
         println!(
-            "{name:<24} {:>13.2} µs {:>11.2} s ({epochs} epochs, validation MSE {:.4})",
+            "{name:<28} {:>13.2} µs {:>11.2} s ({epochs} epochs, validation MSE {:.4})",
             per_call.as_secs_f64() * 1e6,
             training.as_secs_f64(),
             report.best_validation_loss.unwrap_or(f32::NAN),

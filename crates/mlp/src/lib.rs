@@ -11,7 +11,9 @@
 //!   [`Standardisation`] and names; inference with [`Network::forward_into`] (no allocation)
 //!   or [`Network::predict`].
 //! - [`Network::train`] with a [`TrainConfig`]: mini-batch SGD with momentum or Adam,
-//!   curriculum stages, early stopping on a validation split; deterministic for a seed.
+//!   curriculum stages, early stopping on a validation split, optionally a step size that
+//!   decays, a full-batch L-BFGS polish, pattern weights and a metric on the output error;
+//!   deterministic for a seed.
 //! - [`Network::to_json_string`] / [`Network::from_json_str`]: the versioned JSON file.
 //!
 //! Architecture invariant: this crate knows nothing of markers, muscles, images or files;
@@ -43,6 +45,7 @@ mod backprop;
 mod curriculum;
 mod dense;
 mod format;
+mod lbfgs;
 mod network;
 mod optimizer;
 mod rng;
@@ -56,4 +59,4 @@ pub use format::{FORMAT_VERSION, LoadError};
 pub use network::{LayerSpec, Network, Scratch, ShapeError};
 pub use optimizer::Optimizer;
 pub use standardisation::Standardisation;
-pub use train::{Pattern, StageReport, TrainConfig, TrainError, TrainReport};
+pub use train::{FINAL_LEARNING_RATE_SHARE, Pattern, StageReport, TrainConfig, TrainError, TrainReport};

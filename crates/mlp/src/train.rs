@@ -8,9 +8,10 @@
 
 use thiserror::Error;
 
-use crate::backprop::{Trace, zero_gradient};
+use crate::backprop::{Loss, Trace, zero_gradient};
 use crate::curriculum::Curriculum;
 use crate::dense::DenseGradient;
+use crate::lbfgs;
 use crate::network::Network;
 use crate::optimizer::{Optimizer, OptimizerState};
 use crate::rng::SplitMix64;
@@ -27,17 +28,26 @@ pub struct Pattern {
     /// How strong the contraction or expression is; weaker patterns are learned first.
     /// Any finite scale works; the paper's 11 steps are `k / 10` for `k = 0..=10`.
     pub strength: f32,
+    /// How much the pattern counts in the loss, ≥ 0 (default 1): a pattern of weight k
+    /// weighs in training and validation as k copies of it would, at the cost of one.
+    pub weight: f32,
 }
 
 impl Pattern {
-    /// A pattern from its parts.
+    /// A pattern of weight 1 from its parts.
     pub fn new(input: Vec<f32>, target: Vec<f32>, strength: f32) -> Self {
-        Self { input, target, strength }
+        Self { input, target, strength, weight: 1.0 }
+    }
+
+    /// The pattern with weight `weight`.
+    pub fn with_weight(self, weight: f32) -> Self {
+        Self { weight, ..self }
     }
 }
 
 /// Every training parameter. Losses are mean squared errors in standardised output units
-/// (1.0 is the error of always predicting the training mean).
+/// (1.0 is the error of always predicting the training mean), weighted by
+/// [`TrainConfig::output_metric`] where one is given.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainConfig {
     /// Step size `η` of the optimiser; under Adam about the largest change of one weight per
@@ -67,6 +77,31 @@ pub struct TrainConfig {
     /// Seed of the validation split and the shuffles (default: 0). The initial weights come
     /// from the seed given to [`Network::new`].
     pub seed: u64,
+    /// How much each combination of output errors costs: a symmetric positive semi-definite
+    /// `m × m` matrix `M` (row-major, raw output units) for the loss `eᵀ M e` of an output
+    /// error `e`, e.g. `JᵀJ` of a linear map J from the outputs to what they are judged by, so
+    /// that errors J cannot see cost nothing and the rest cost what they change. Training
+    /// carries it into standardised units and scales it to trace `m`, so an identity metric
+    /// gives the mean squared error. Validation and early stopping use the same loss
+    /// (default: `None`, the mean squared error).
+    pub output_metric: Option<Vec<f32>>,
+    /// Iterations of full-batch L-BFGS after the stages, from the weights they keep, on the
+    /// whole training set (default: 0, none). With a validation set it keeps the weights of
+    /// the lowest validation loss and stops after `patience` iterations without a new one.
+    pub polish_iterations: usize,
+    /// Whether the last stage's step size falls along a half cosine from `learning_rate` at
+    /// its first epoch toward [`FINAL_LEARNING_RATE_SHARE`] of it at `epochs` (default:
+    /// false, constant), so that the mini-batch steps end small, near the minimum.
+    pub cosine_decay: bool,
+}
+
+/// Where [`TrainConfig::cosine_decay`] takes the step size: this share of `learning_rate`.
+pub const FINAL_LEARNING_RATE_SHARE: f32 = 0.02;
+
+/// The share of `learning_rate` used at `progress` ∈ [0, 1) through the last stage.
+fn cosine_decay(progress: f32) -> f32 {
+    let half_cosine = 0.5 * (1.0 + (std::f32::consts::PI * progress).cos());
+    FINAL_LEARNING_RATE_SHARE + (1.0 - FINAL_LEARNING_RATE_SHARE) * half_cosine
 }
 
 impl Default for TrainConfig {
@@ -81,6 +116,9 @@ impl Default for TrainConfig {
             validation_fraction: 0.1,
             curriculum_stages: 11,
             seed: 0,
+            output_metric: None,
+            polish_iterations: 0,
+            cosine_decay: false,
         }
     }
 }
@@ -112,6 +150,10 @@ pub struct TrainReport {
     pub best_validation_loss: Option<f32>,
     /// Whether the last stage stopped for lack of improvement before `epochs`.
     pub stopped_early: bool,
+    /// L-BFGS iterations run after the stages.
+    pub polish_iterations: usize,
+    /// Weighted mean loss over the training patterns of the weights kept.
+    pub training_loss: f32,
 }
 
 /// Why training could not run or did not finish.
@@ -139,6 +181,14 @@ pub enum TrainError {
         pattern: usize,
         /// `"input"`, `"target"` or `"strength"`.
         part: &'static str,
+    },
+    /// A pattern's weight is negative, NaN or infinite.
+    #[error("pattern {pattern}: its weight {weight} is not a finite number ≥ 0")]
+    BadWeight {
+        /// Index of the pattern.
+        pattern: usize,
+        /// The weight.
+        weight: f32,
     },
     /// A configuration value is out of range.
     #[error("invalid training configuration: {0}")]
@@ -177,12 +227,117 @@ impl TrainConfig {
         }
         self.optimizer.check().map_err(TrainError::InvalidConfig)
     }
+
+    /// The loss in standardised output units, for outputs of standard deviations `std`.
+    fn loss(&self, std: &[f32]) -> Result<Loss, TrainError> {
+        let Some(metric) = &self.output_metric else { return Ok(Loss::MeanSquared) };
+        let m = std.len();
+        if metric.len() != m * m {
+            return Err(TrainError::InvalidConfig("output_metric must hold outputs × outputs values"));
+        }
+        if !metric.iter().all(|v| v.is_finite()) {
+            return Err(TrainError::InvalidConfig("output_metric must be finite"));
+        }
+        let largest = metric.iter().fold(0.0f32, |a, v| a.max(v.abs()));
+        let symmetric = (0..m).all(|i| (0..i).all(|j| (metric[i * m + j] - metric[j * m + i]).abs() <= 1e-6 * largest));
+        if !symmetric {
+            return Err(TrainError::InvalidConfig("output_metric must be symmetric"));
+        }
+        if !positive_semi_definite(metric, m) {
+            return Err(TrainError::InvalidConfig("output_metric must be positive semi-definite"));
+        }
+        let mut standardised: Vec<f32> = (0..m * m).map(|k| std[k / m] * metric[k] * std[k % m]).collect();
+        let trace: f32 = (0..m).map(|i| standardised[i * m + i]).sum();
+        if trace <= 0.0 {
+            return Err(TrainError::InvalidConfig("output_metric must weigh some output"));
+        }
+        let scale = m as f32 / trace;
+        standardised.iter_mut().for_each(|v| *v *= scale);
+        Ok(Loss::Metric(standardised))
+    }
+}
+
+/// The training loss as a function of the flattened parameters, for L-BFGS; keeps the
+/// parameters of the lowest validation loss.
+struct Polish<'a> {
+    state: &'a mut TrainingState,
+    /// The network the parameters are tried in.
+    network: Network,
+    training: &'a [usize],
+    validation: &'a [usize],
+    /// The lowest validation loss and its parameters; `None` without validation patterns.
+    best: Option<(f32, Vec<f32>)>,
+    since_best: usize,
+    patience: usize,
+}
+
+impl lbfgs::Objective for Polish<'_> {
+    fn evaluate(&mut self, x: &[f32], gradient: &mut [f32]) -> f64 {
+        unflatten(x, &mut self.network);
+        let loss = self.state.full_gradient(&self.network, self.training);
+        let parts = self.state.gradient.iter().flat_map(|g| [&g.weights[..], &g.biases[..]]);
+        for (g, &v) in gradient.iter_mut().zip(parts.flatten()) {
+            *g = v;
+        }
+        loss
+    }
+
+    fn accept(&mut self, x: &[f32], _loss: f64) -> bool {
+        let Some((best_loss, best_x)) = &mut self.best else { return true };
+        unflatten(x, &mut self.network);
+        let loss = self.state.mean_loss(&self.network, self.validation);
+        if loss < *best_loss {
+            (*best_loss, *best_x) = (loss, x.to_vec());
+            self.since_best = 0;
+        } else {
+            self.since_best += 1;
+        }
+        self.since_best < self.patience
+    }
+}
+
+/// The parameters, in the optimiser's order, as one vector.
+fn flatten<'a>(parts: impl Iterator<Item = &'a [f32]>) -> Vec<f32> {
+    parts.flatten().copied().collect()
+}
+
+/// Sets the network's parameters from [`flatten`]'s vector.
+fn unflatten(x: &[f32], network: &mut Network) {
+    let mut rest = x;
+    for part in network.layers.iter_mut().flat_map(|l| l.parameters_mut()) {
+        let (head, tail) = rest.split_at(part.len());
+        part.copy_from_slice(head);
+        rest = tail;
+    }
+}
+
+/// Whether the symmetric `m × m` matrix has no negative eigenvalue beyond rounding: its
+/// Cholesky factorisation, shifted by a millionth of its largest diagonal, succeeds (f64).
+fn positive_semi_definite(matrix: &[f32], m: usize) -> bool {
+    let shift = 1e-6 * (0..m).map(|i| f64::from(matrix[i * m + i])).fold(0.0, f64::max);
+    let mut l = vec![0.0f64; m * m];
+    for i in 0..m {
+        for j in 0..=i {
+            let mut sum = f64::from(matrix[i * m + j]) + if i == j { shift } else { 0.0 };
+            sum -= (0..j).map(|k| l[i * m + k] * l[j * m + k]).sum::<f64>();
+            if i == j {
+                if sum < 0.0 {
+                    return false;
+                }
+                l[i * m + i] = sum.sqrt();
+            } else {
+                l[i * m + j] = if l[j * m + j] > 0.0 { sum / l[j * m + j] } else { 0.0 };
+            }
+        }
+    }
+    true
 }
 
 /// The patterns standardised once, as contiguous rows.
 struct StandardisedPatterns {
     inputs: Vec<f32>,
     targets: Vec<f32>,
+    weights: Vec<f32>,
     input_width: usize,
     target_width: usize,
 }
@@ -197,7 +352,8 @@ impl StandardisedPatterns {
             network.input_standardisation.standardise_into(&pattern.input, input);
             network.output_standardisation.standardise_into(&pattern.target, target);
         }
-        Self { inputs, targets, input_width, target_width }
+        let weights = patterns.iter().map(|p| p.weight).collect();
+        Self { inputs, targets, weights, input_width, target_width }
     }
 
     fn input(&self, pattern: usize) -> &[f32] {
@@ -220,10 +376,10 @@ struct TrainingState {
 }
 
 impl TrainingState {
-    fn new(network: &Network, config: &TrainConfig, data: StandardisedPatterns) -> Self {
+    fn new(network: &Network, config: &TrainConfig, loss: Loss, data: StandardisedPatterns) -> Self {
         Self {
             data,
-            trace: Trace::new(network),
+            trace: Trace::new(network, loss),
             gradient: zero_gradient(network),
             optimizer: OptimizerState::new(config.optimizer, &network.layers),
             learning_rate: config.learning_rate,
@@ -231,19 +387,22 @@ impl TrainingState {
         }
     }
 
-    /// One pass over `order` in mini-batches, one optimiser step per batch; returns the mean
-    /// of the patterns' losses, each taken just before the step of its batch.
+    /// One pass over `order` in mini-batches, one optimiser step per batch with the mean of
+    /// the patterns' weighted gradients; returns the weighted mean of the patterns' losses,
+    /// each taken just before the step of its batch.
     fn epoch(&mut self, network: &mut Network, order: &[usize]) -> f32 {
         let mut loss_sum = 0.0f64;
+        let mut weight_sum = 0.0f64;
         for batch in order.chunks(self.batch_size) {
             for g in &mut self.gradient {
                 g.weights.fill(0.0);
                 g.biases.fill(0.0);
             }
             for &p in batch {
-                let (input, target) = (self.data.input(p), self.data.target(p));
-                let loss = self.trace.accumulate_gradient(network, input, target, &mut self.gradient);
-                loss_sum += f64::from(loss);
+                let (input, target, weight) = (self.data.input(p), self.data.target(p), self.data.weights[p]);
+                let loss = self.trace.accumulate_gradient(network, input, target, weight, &mut self.gradient);
+                loss_sum += f64::from(weight * loss);
+                weight_sum += f64::from(weight);
             }
             let mean = 1.0 / batch.len() as f32;
             for g in &mut self.gradient {
@@ -253,19 +412,39 @@ impl TrainingState {
             }
             self.optimizer.step(self.learning_rate, &mut network.layers, &self.gradient);
         }
-        (loss_sum / order.len() as f64) as f32
+        (loss_sum / weight_sum.max(f64::MIN_POSITIVE)) as f32
     }
 
-    /// Mean loss over the patterns `indices`.
+    /// The weighted mean loss over the patterns `indices` and, in `self.gradient`, its
+    /// gradient.
+    fn full_gradient(&mut self, network: &Network, indices: &[usize]) -> f64 {
+        for g in &mut self.gradient {
+            g.weights.fill(0.0);
+            g.biases.fill(0.0);
+        }
+        let (mut sum, mut weight_sum) = (0.0f64, 0.0f64);
+        for &p in indices {
+            let (input, target, weight) = (self.data.input(p), self.data.target(p), self.data.weights[p]);
+            sum +=
+                f64::from(weight * self.trace.accumulate_gradient(network, input, target, weight, &mut self.gradient));
+            weight_sum += f64::from(weight);
+        }
+        let mean = (1.0 / weight_sum.max(f64::MIN_POSITIVE)) as f32;
+        for g in &mut self.gradient {
+            g.weights.iter_mut().chain(&mut g.biases).for_each(|v| *v *= mean);
+        }
+        sum / weight_sum.max(f64::MIN_POSITIVE)
+    }
+
+    /// Weighted mean loss over the patterns `indices`.
     fn mean_loss(&mut self, network: &Network, indices: &[usize]) -> f32 {
-        let sum: f64 = indices
-            .iter()
-            .map(|&p| {
-                let (input, target) = (self.data.input(p), self.data.target(p));
-                f64::from(self.trace.loss(network, input, target))
-            })
-            .sum();
-        (sum / indices.len() as f64) as f32
+        let (mut sum, mut weight_sum) = (0.0f64, 0.0f64);
+        for &p in indices {
+            let (input, target, weight) = (self.data.input(p), self.data.target(p), self.data.weights[p]);
+            sum += f64::from(weight * self.trace.loss(network, input, target));
+            weight_sum += f64::from(weight);
+        }
+        (sum / weight_sum.max(f64::MIN_POSITIVE)) as f32
     }
 }
 
@@ -299,13 +478,14 @@ impl Network {
             Standardisation::from_rows(self.input_count(), training.iter().map(|&p| patterns[p].input.as_slice()));
         trained.output_standardisation =
             Standardisation::from_rows(self.output_count(), training.iter().map(|&p| patterns[p].target.as_slice()));
+        let loss = config.loss(trained.output_standardisation.std())?;
         let data = StandardisedPatterns::new(&trained, patterns);
 
         let strengths: Vec<f32> = training.iter().map(|&p| patterns[p].strength).collect();
         let curriculum = Curriculum::new(&strengths, config.curriculum_stages);
         let last_stage = curriculum.stage_count() - 1;
 
-        let mut state = TrainingState::new(&trained, config, data);
+        let mut state = TrainingState::new(&trained, config, loss, data);
         let mut order = Vec::with_capacity(training.len());
         let mut report = TrainReport {
             stages: Vec::with_capacity(curriculum.stage_count()),
@@ -313,6 +493,8 @@ impl Network {
             validation_indices: validation.to_vec(),
             best_validation_loss: None,
             stopped_early: false,
+            polish_iterations: 0,
+            training_loss: f32::NAN,
         };
         let mut best_layers = None;
         let mut epochs_since_best = 0;
@@ -330,6 +512,9 @@ impl Network {
             };
 
             for epoch in 0..epochs {
+                if is_last && config.cosine_decay {
+                    state.learning_rate = config.learning_rate * cosine_decay(epoch as f32 / epochs as f32);
+                }
                 rng.shuffle(&mut order);
                 stage_report.epochs = epoch + 1;
                 stage_report.training_loss = state.epoch(&mut trained, &order);
@@ -361,6 +546,25 @@ impl Network {
         if let Some(layers) = best_layers {
             trained.layers = layers;
         }
+        if config.polish_iterations > 0 {
+            let mut x = flatten(trained.layers.iter().flat_map(|l| [l.weights(), l.biases()]));
+            let mut polish = Polish {
+                state: &mut state,
+                network: trained.clone(),
+                training,
+                validation,
+                best: report.best_validation_loss.map(|loss| (loss, x.clone())),
+                since_best: 0,
+                patience: config.patience,
+            };
+            report.polish_iterations = lbfgs::minimise(&mut x, config.polish_iterations, &mut polish);
+            if let Some((loss, best_x)) = polish.best {
+                report.best_validation_loss = Some(loss);
+                x = best_x;
+            }
+            unflatten(&x, &mut trained);
+        }
+        report.training_loss = state.mean_loss(&trained, training);
         // The last update is not followed by a loss evaluation; it must not leave NaN behind.
         let finite = trained.layers.iter().all(|l| l.weights().iter().chain(l.biases()).all(|v| v.is_finite()));
         if !finite {
@@ -388,6 +592,9 @@ impl Network {
             }
             if !pattern.strength.is_finite() {
                 return Err(TrainError::NonFinitePattern { pattern: index, part: "strength" });
+            }
+            if !(pattern.weight >= 0.0 && pattern.weight.is_finite()) {
+                return Err(TrainError::BadWeight { pattern: index, weight: pattern.weight });
             }
         }
         Ok(())

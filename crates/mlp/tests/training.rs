@@ -246,6 +246,187 @@ fn out_of_range_configuration_values_are_rejected() {
 }
 
 #[test]
+fn an_output_the_metric_gives_no_weight_has_no_influence_on_the_others() {
+    // Output 0 is the sine; output 1 is noise, different in the two runs. With a metric that
+    // weighs only output 0, the gradient never sees output 1, so output 0 trains bit for bit
+    // the same.
+    let patterns = |noise_seed: usize| -> Vec<Pattern> {
+        sine_patterns(30, 0.0)
+            .into_iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let noise = (((k * 7919 + noise_seed * 104_729) % 1000) as f32 / 500.0) - 1.0;
+                Pattern::new(p.input, vec![p.target[0], noise], 1.0)
+            })
+            .collect()
+    };
+    let config = TrainConfig {
+        epochs: 200,
+        epochs_per_stage: 5,
+        output_metric: Some(vec![1.0, 0.0, 0.0, 0.0]),
+        ..TrainConfig::default()
+    };
+    let output_0 = |noise_seed| {
+        let mut network = Network::paper(1, 8, 2, 5).unwrap();
+        network.train(&patterns(noise_seed), &config).unwrap();
+        (0..20).map(|k| network.predict(&[k as f32 * 0.3]).unwrap()[0].to_bits()).collect::<Vec<_>>()
+    };
+    assert_eq!(output_0(1), output_0(2));
+}
+
+#[test]
+fn an_identity_metric_trains_like_the_mean_squared_error() {
+    let train = |metric: Option<Vec<f32>>| {
+        let mut network = Network::paper(1, 8, 2, 5).unwrap();
+        let patterns: Vec<Pattern> = sine_patterns(30, 0.0)
+            .into_iter()
+            .map(|p| Pattern::new(p.input.clone(), vec![p.target[0], p.input[0]], 1.0))
+            .collect();
+        let config = TrainConfig {
+            epochs: 100,
+            epochs_per_stage: 5,
+            validation_fraction: 0.0,
+            output_metric: metric,
+            ..TrainConfig::default()
+        };
+        network.train(&patterns, &config).unwrap();
+        all_weights(&network)
+    };
+    // The identity in standardised units: raw weights 1/σ², scaled to trace 2 in training.
+    let identity = train(None);
+    // The population std of sin over a whole period, and of the evenly spaced x.
+    let sine_std = std::f32::consts::FRAC_1_SQRT_2;
+    let xs: Vec<f32> = sine_patterns(30, 0.0).iter().map(|p| p.input[0]).collect();
+    let mean = xs.iter().sum::<f32>() / 30.0;
+    let ramp_std = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f32>() / 30.0).sqrt();
+    let metric = vec![1.0 / (sine_std * sine_std), 0.0, 0.0, 1.0 / (ramp_std * ramp_std)];
+    let weighted = train(Some(metric));
+    let differing = identity.iter().zip(&weighted).filter(|(a, b)| a != b).count();
+    // Equal up to the last bits of the metric's scaling.
+    let close = identity
+        .iter()
+        .zip(&weighted)
+        .all(|(&a, &b)| (f32::from_bits(a) - f32::from_bits(b)).abs() <= 1e-3 * (1.0 + f32::from_bits(a).abs()));
+    assert!(close, "{differing} weights differ by more than rounding");
+}
+
+#[test]
+fn patterns_of_weight_zero_do_not_pull_the_fit() {
+    // The line y = x, and on top of it the line y = −x at weight 0.
+    let line = |sign: f32, weight: f32| -> Vec<Pattern> {
+        (0..21)
+            .map(|k| {
+                let x = k as f32 / 20.0;
+                Pattern::new(vec![x], vec![sign * x], 1.0).with_weight(weight)
+            })
+            .collect()
+    };
+    let patterns: Vec<Pattern> = line(1.0, 1.0).into_iter().chain(line(-1.0, 0.0)).collect();
+    let mut network = Network::paper(1, 6, 1, 3).unwrap();
+    let config = TrainConfig {
+        learning_rate: 0.01,
+        epochs: 1000,
+        validation_fraction: 0.0,
+        curriculum_stages: 1,
+        ..TrainConfig::default()
+    };
+    network.train(&patterns, &config).unwrap();
+    for x in [0.1f32, 0.5, 0.9] {
+        let y = network.predict(&[x]).unwrap()[0];
+        assert!((y - x).abs() < 0.03, "f({x}) = {y}");
+    }
+}
+
+#[test]
+fn the_l_bfgs_polish_brings_the_training_loss_far_below_where_the_mini_batches_leave_it() {
+    let patterns = sine_patterns(64, 0.0);
+    let train = |polish_iterations| {
+        let mut network = Network::paper(1, 16, 1, 2).unwrap();
+        let config = TrainConfig {
+            learning_rate: 0.01,
+            epochs: 300,
+            curriculum_stages: 1,
+            validation_fraction: 0.0,
+            polish_iterations,
+            ..TrainConfig::default()
+        };
+        network.train(&patterns, &config).unwrap()
+    };
+    let (without, with) = (train(0), train(300));
+    assert_eq!(with.polish_iterations, 300);
+    assert!(with.training_loss < 0.1 * without.training_loss, "{} → {}", without.training_loss, with.training_loss);
+}
+
+#[test]
+fn the_polish_keeps_the_weights_of_the_lowest_validation_loss() {
+    let patterns = sine_patterns(40, 0.0);
+    let mut network = Network::paper(1, 16, 1, 2).unwrap();
+    let config = TrainConfig { epochs: 100, polish_iterations: 200, patience: 20, ..TrainConfig::default() };
+    let report = network.train(&patterns, &config).unwrap();
+    let std = network.output_standardisation().std()[0];
+    let loss = report
+        .validation_indices
+        .iter()
+        .map(|&i| ((network.predict(&patterns[i].input).unwrap()[0] - patterns[i].target[0]) / std).powi(2))
+        .sum::<f32>()
+        / report.validation_indices.len() as f32;
+    let best = report.best_validation_loss.unwrap();
+    assert!((loss - best).abs() <= 1e-4 * best, "kept {loss}, best {best}");
+}
+
+#[test]
+fn a_cosine_decay_ends_the_mini_batches_closer_to_the_minimum() {
+    // Noisy targets and small batches: at a constant step the weights keep jittering.
+    let patterns: Vec<Pattern> = sine_patterns(64, 0.0)
+        .into_iter()
+        .enumerate()
+        .map(|(k, p)| Pattern::new(p.input, vec![p.target[0] + if k % 2 == 0 { 0.2 } else { -0.2 }], 1.0))
+        .collect();
+    let train = |cosine_decay, polish_iterations| {
+        let mut network = Network::paper(1, 16, 1, 2).unwrap();
+        let config = TrainConfig {
+            learning_rate: 0.01,
+            batch_size: 4,
+            epochs: 500,
+            curriculum_stages: 1,
+            validation_fraction: 0.0,
+            cosine_decay,
+            polish_iterations,
+            ..TrainConfig::default()
+        };
+        network.train(&patterns, &config).unwrap().training_loss
+    };
+    // The minimum near where both end, as L-BFGS finds it.
+    let minimum = train(true, 500);
+    let (constant, decayed) = (train(false, 0) - minimum, train(true, 0) - minimum);
+    // Measured: 4.0e-3 at a constant step, 1.8e-3 decayed.
+    assert!(decayed < 0.7 * constant, "above the minimum: {constant} at a constant step, {decayed} decayed");
+}
+
+#[test]
+fn a_bad_metric_or_weight_is_rejected() {
+    let mut network = Network::paper(1, 3, 2, 0).unwrap();
+    let patterns: Vec<Pattern> =
+        sine_patterns(10, 0.0).into_iter().map(|p| Pattern::new(p.input, vec![p.target[0], 0.5], 1.0)).collect();
+    for metric in [
+        vec![1.0, 0.0, 0.0],      // not 2 × 2
+        vec![1.0, 0.5, 0.0, 1.0], // not symmetric
+        vec![1.0, 2.0, 2.0, 1.0], // an eigenvalue −1
+        vec![0.0, 0.0, 0.0, 0.0], // weighs nothing
+        vec![f32::NAN, 0.0, 0.0, 1.0],
+    ] {
+        let config = TrainConfig { output_metric: Some(metric.clone()), ..TrainConfig::default() };
+        assert!(matches!(network.train(&patterns, &config), Err(TrainError::InvalidConfig(_))), "{metric:?}");
+    }
+    let mut weighted = patterns.clone();
+    weighted[3] = weighted[3].clone().with_weight(-1.0);
+    assert_eq!(
+        network.train(&weighted, &TrainConfig::default()),
+        Err(TrainError::BadWeight { pattern: 3, weight: -1.0 })
+    );
+}
+
+#[test]
 fn a_runaway_learning_rate_reports_divergence_instead_of_returning_nan_weights() {
     let mut network = Network::new(1, &[LayerSpec::linear(4), LayerSpec::linear(1)], 0).unwrap();
     let before = network.clone();
