@@ -3,7 +3,7 @@
 //!
 //! The networks are a learned inverse, and an inverse of a many-to-one map averages: on
 //! vectors they were not trained on, the face they regenerate misses the measured points by
-//! one to two pixels (the open test: 1.8 px). The face's [`LinearResponse`] projected into
+//! one to two pixels (the open test: 1.6 px). The face's [`LinearResponse`] projected into
 //! the neutral image gives, per feature point, its image displacement per unit of each
 //! contraction (the columns of J).
 //! From the last settled state (displacements d₀ at the feature points, vector a), the
