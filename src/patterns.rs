@@ -26,7 +26,7 @@ pub struct Action {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum PatternSet {
     /// The paper's: each forehead muscle alone and the 6 expressions; the mouth's 13 actions;
-    /// all at 11 steps (143 per region).
+    /// all at 11 steps (132 per forehead side, 143 for the mouth).
     Paper,
     /// The paper's plus random mixtures of muscles and of presets at random strengths.
     Rich,

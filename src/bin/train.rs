@@ -36,20 +36,20 @@ struct Args {
 }
 
 /// Hidden units per hidden layer of the forehead and mouth networks: twice the paper's 20 and
-/// 60. With the rich set, the paper's sizes leave the closed test at 0.04–0.12 px; these meet
-/// Table 1 and infer in a few µs.
+/// 60. Trained the same way, the paper's sizes give a closed test of 0.025–0.075 px, over
+/// Table 1 for anger, happiness and surprise; these meet it and infer in about 5 µs.
 const FOREHEAD_HIDDEN: usize = 40;
 const MOUTH_HIDDEN: usize = 120;
 
-/// The weight of each of the paper's patterns among the rich set's mixtures: 143 patterns of
-/// weight 32 weigh five times the 900 mixtures, which keeps the trained actions exact while
-/// the mixtures teach the regions between them.
+/// The weight of each of the paper's patterns among the rich set's mixtures: 132 or 143
+/// patterns of weight 32 weigh about five times the 900 mixtures, which keeps the trained
+/// actions exact while the mixtures teach the regions between them.
 const PAPER_WEIGHT_IN_RICH: f32 = 32.0;
 
 /// The loss metric's ridge (see `patterns::output_metric`): the squared muscle error's share
 /// beside the squared pixel error. J is measured at rest, and at full strength some
 /// combinations it cannot see move the points after all; 0.2 keeps them small (0.01 left the
-/// closed test at 0.08–0.16 px).
+/// closed test at 0.040–0.083 px, over Table 1 for fear and surprise).
 const METRIC_RIDGE: f32 = 0.2;
 
 /// How the networks are trained. No validation split: on mixtures, whose inverse is not
