@@ -86,6 +86,21 @@ pub fn jacobian_px(
         .collect()
 }
 
+/// JᵀJ of the variables `columns` of J ([`jacobian_px`]), row-major `columns × columns`
+/// (px² per unit of contraction squared).
+pub fn gram(jacobian_px: &[Vec<Vec2>], columns: &[usize]) -> Vec<f32> {
+    let m = columns.len();
+    let mut product = vec![0.0f32; m * m];
+    for row in jacobian_px {
+        for (a, &i) in columns.iter().enumerate() {
+            for (b, &j) in columns.iter().enumerate() {
+                product[a * m + b] += row[i].dot(row[j]);
+            }
+        }
+    }
+    product
+}
+
 /// The projected response of the feature points and the normal matrix of the refinement.
 #[derive(Clone, Debug)]
 pub struct Refinement {
@@ -135,14 +150,7 @@ impl Refinement {
     /// JᵀJ + λI from the current J.
     fn form_normal(&mut self) {
         let variables = self.jacobian_px.first().map_or(0, Vec::len);
-        let mut normal = vec![0.0f32; variables * variables];
-        for row in &self.jacobian_px {
-            for i in 0..variables {
-                for j in 0..variables {
-                    normal[i * variables + j] += row[i].dot(row[j]);
-                }
-            }
-        }
+        let mut normal = gram(&self.jacobian_px, &(0..variables).collect::<Vec<_>>());
         for i in 0..variables {
             normal[i * variables + i] += self.lambda;
         }

@@ -258,7 +258,7 @@ fn main() -> Result<()> {
         );
     }
     println!(
-        "simulating patterns: {simulate_s:.1} s; training three networks: {train_s:.1} s; total so far {:.1} s",
+        "settling the patterns and the linear response: {simulate_s:.1} s; training three networks: {train_s:.1} s; total so far {:.1} s",
         started.elapsed().as_secs_f64()
     );
     println!();

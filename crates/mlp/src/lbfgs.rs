@@ -76,7 +76,9 @@ pub(crate) fn minimise(x: &mut [f32], iterations: usize, objective: &mut impl Ob
                 .zip(&direction)
                 .for_each(|((t, &x), &d)| *t = x + (step * f64::from(d)) as f32);
             let trial_loss = objective.evaluate(&trial, &mut trial_gradient);
-            if trial_loss.is_finite() && trial_loss <= loss + SUFFICIENT_DECREASE * step * slope {
+            // Strictly lower too: once the step is below the weights' f32 precision the trial
+            // point is the current one, and the Armijo bound rounds to the current loss.
+            if trial_loss.is_finite() && trial_loss < loss && trial_loss <= loss + SUFFICIENT_DECREASE * step * slope {
                 accepted = Some(trial_loss);
                 break;
             }
@@ -125,15 +127,16 @@ mod tests {
         assert!((x[0] - 1.0).abs() < 1e-3 && (x[1] - 1.0).abs() < 2e-3, "{x:?} after {taken} iterations");
     }
 
-    /// f = x², which stops after `steps` accepted steps.
+    /// f = x⁴ (flat at its minimum, so no step lands on it), which stops after `steps`
+    /// accepted steps.
     struct Counted {
         steps: usize,
     }
 
     impl Objective for Counted {
         fn evaluate(&mut self, x: &[f32], g: &mut [f32]) -> f64 {
-            g[0] = 2.0 * x[0];
-            f64::from(x[0] * x[0])
+            g[0] = 4.0 * x[0].powi(3);
+            f64::from(x[0]).powi(4)
         }
         fn accept(&mut self, _x: &[f32], _loss: f64) -> bool {
             self.steps -= 1;
@@ -146,5 +149,23 @@ mod tests {
         let mut x = [3.0f32];
         assert_eq!(minimise(&mut x, 100, &mut Counted { steps: 4 }), 4);
         assert!(x[0].abs() < 3.0);
+    }
+
+    /// f = (x − 1)², whose minimum a secant step lands on.
+    struct Quadratic;
+
+    impl Objective for Quadratic {
+        fn evaluate(&mut self, x: &[f32], g: &mut [f32]) -> f64 {
+            g[0] = 2.0 * (x[0] - 1.0);
+            f64::from(x[0] - 1.0).powi(2)
+        }
+    }
+
+    #[test]
+    fn it_stops_once_no_step_lowers_the_function() {
+        let mut x = [3.0f32];
+        let taken = minimise(&mut x, 100, &mut Quadratic);
+        assert!(taken < 10, "{taken} iterations");
+        assert!((x[0] - 1.0).abs() < 1e-6, "{x:?}");
     }
 }

@@ -1,5 +1,6 @@
 //! Training: standardise, split off a validation set, then mini-batch back-propagation
-//! through the [`Curriculum`] stages with early stopping in the last stage.
+//! through the [`Curriculum`] stages with early stopping (and optionally a decaying step) in
+//! the last stage, and optionally a full-batch L-BFGS polish.
 //!
 //! For a given network seed and [`TrainConfig::seed`] training is bit-for-bit reproducible
 //! on a given platform: it runs on one thread, sums in a fixed order and draws the split and
@@ -28,8 +29,10 @@ pub struct Pattern {
     /// How strong the contraction or expression is; weaker patterns are learned first.
     /// Any finite scale works; the paper's 11 steps are `k / 10` for `k = 0..=10`.
     pub strength: f32,
-    /// How much the pattern counts in the loss, ≥ 0 (default 1): a pattern of weight k
-    /// weighs in training and validation as k copies of it would, at the cost of one.
+    /// How much the pattern counts in the loss, ≥ 0 (default 1): the losses reported and the
+    /// full-batch polish weigh a pattern of weight k as k copies of it, and a mini-batch step
+    /// takes k times its gradient (the mean over the batch's patterns, so the step is larger
+    /// and noisier than k copies' would be). The standardisation ignores weights.
     pub weight: f32,
 }
 
@@ -81,9 +84,10 @@ pub struct TrainConfig {
     /// `m × m` matrix `M` (row-major, raw output units) for the loss `eᵀ M e` of an output
     /// error `e`, e.g. `JᵀJ` of a linear map J from the outputs to what they are judged by, so
     /// that errors J cannot see cost nothing and the rest cost what they change. Training
-    /// carries it into standardised units and scales it to trace `m`, so an identity metric
-    /// gives the mean squared error. Validation and early stopping use the same loss
-    /// (default: `None`, the mean squared error).
+    /// carries it into standardised units and scales it to trace `m`, so `diag(1/σ²)` of the
+    /// training targets' standard deviations σ (the identity in standardised units) gives
+    /// the mean squared error. Validation and early stopping use the same loss (default:
+    /// `None`, the mean squared error).
     pub output_metric: Option<Vec<f32>>,
     /// Iterations of full-batch L-BFGS after the stages, from the weights they keep, on the
     /// whole training set (default: 0, none). With a validation set it keeps the weights of
@@ -145,8 +149,8 @@ pub struct TrainReport {
     pub training_indices: Vec<usize>,
     /// Indices of the patterns held out for validation, e.g. for an open test.
     pub validation_indices: Vec<usize>,
-    /// Lowest validation loss of the last stage, whose weights the network keeps; `None`
-    /// without a validation set.
+    /// Lowest validation loss of the last stage and the polish, whose weights the network
+    /// keeps; `None` without a validation set.
     pub best_validation_loss: Option<f32>,
     /// Whether the last stage stopped for lack of improvement before `epochs`.
     pub stopped_early: bool,
@@ -325,8 +329,11 @@ fn positive_semi_definite(matrix: &[f32], m: usize) -> bool {
                     return false;
                 }
                 l[i * m + i] = sum.sqrt();
-            } else {
-                l[i * m + j] = if l[j * m + j] > 0.0 { sum / l[j * m + j] } else { 0.0 };
+            } else if l[j * m + j] > 0.0 {
+                l[i * m + j] = sum / l[j * m + j];
+            } else if sum.abs() > 1e-12 {
+                // A zero pivot with coupling left: an indefinite 2 × 2 minor.
+                return false;
             }
         }
     }
@@ -457,7 +464,9 @@ impl Network {
     ///    mini-batches; the last, holding every training pattern, runs up to `epochs`,
     ///    stopping after `patience` epochs without a new lowest validation loss;
     /// 4. the network keeps the weights of the lowest validation loss (the final weights
-    ///    without a validation set).
+    ///    without a validation set);
+    /// 5. with `polish_iterations`, full-batch L-BFGS goes on from those weights, keeping the
+    ///    lowest validation loss's weights again.
     ///
     /// On error the network is unchanged.
     pub fn train(&mut self, patterns: &[Pattern], config: &TrainConfig) -> Result<TrainReport, TrainError> {

@@ -301,13 +301,13 @@ fn an_identity_metric_trains_like_the_mean_squared_error() {
     let ramp_std = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f32>() / 30.0).sqrt();
     let metric = vec![1.0 / (sine_std * sine_std), 0.0, 0.0, 1.0 / (ramp_std * ramp_std)];
     let weighted = train(Some(metric));
-    let differing = identity.iter().zip(&weighted).filter(|(a, b)| a != b).count();
     // Equal up to the last bits of the metric's scaling.
-    let close = identity
+    let far = identity
         .iter()
         .zip(&weighted)
-        .all(|(&a, &b)| (f32::from_bits(a) - f32::from_bits(b)).abs() <= 1e-3 * (1.0 + f32::from_bits(a).abs()));
-    assert!(close, "{differing} weights differ by more than rounding");
+        .filter(|&(&a, &b)| (f32::from_bits(a) - f32::from_bits(b)).abs() > 1e-3 * (1.0 + f32::from_bits(a).abs()))
+        .count();
+    assert_eq!(far, 0, "{far} weights differ by more than rounding");
 }
 
 #[test]
@@ -353,7 +353,7 @@ fn the_l_bfgs_polish_brings_the_training_loss_far_below_where_the_mini_batches_l
         network.train(&patterns, &config).unwrap()
     };
     let (without, with) = (train(0), train(300));
-    assert_eq!(with.polish_iterations, 300);
+    assert!((1..=300).contains(&with.polish_iterations), "{} iterations", with.polish_iterations);
     assert!(with.training_loss < 0.1 * without.training_loss, "{} → {}", without.training_loss, with.training_loss);
 }
 
@@ -399,6 +399,7 @@ fn a_cosine_decay_ends_the_mini_batches_closer_to_the_minimum() {
     // The minimum near where both end, as L-BFGS finds it.
     let minimum = train(true, 500);
     let (constant, decayed) = (train(false, 0) - minimum, train(true, 0) - minimum);
+    assert!(constant > 0.0 && decayed > 0.0, "both end above the minimum: {constant}, {decayed}");
     // Measured: 4.0e-3 at a constant step, 1.8e-3 decayed.
     assert!(decayed < 0.7 * constant, "above the minimum: {constant} at a constant step, {decayed} decayed");
 }
@@ -408,15 +409,16 @@ fn a_bad_metric_or_weight_is_rejected() {
     let mut network = Network::paper(1, 3, 2, 0).unwrap();
     let patterns: Vec<Pattern> =
         sine_patterns(10, 0.0).into_iter().map(|p| Pattern::new(p.input, vec![p.target[0], 0.5], 1.0)).collect();
-    for metric in [
-        vec![1.0, 0.0, 0.0],      // not 2 × 2
-        vec![1.0, 0.5, 0.0, 1.0], // not symmetric
-        vec![1.0, 2.0, 2.0, 1.0], // an eigenvalue −1
-        vec![0.0, 0.0, 0.0, 0.0], // weighs nothing
-        vec![f32::NAN, 0.0, 0.0, 1.0],
+    for (metric, reason) in [
+        (vec![1.0, 0.0, 0.0], "output_metric must hold outputs × outputs values"),
+        (vec![1.0, 0.5, 0.0, 1.0], "output_metric must be symmetric"),
+        (vec![1.0, 2.0, 2.0, 1.0], "output_metric must be positive semi-definite"), // eigenvalue −1
+        (vec![0.0, 1.0, 1.0, 0.0], "output_metric must be positive semi-definite"), // ±1, zero diagonal
+        (vec![0.0, 0.0, 0.0, 0.0], "output_metric must weigh some output"),
+        (vec![f32::NAN, 0.0, 0.0, 1.0], "output_metric must be finite"),
     ] {
         let config = TrainConfig { output_metric: Some(metric.clone()), ..TrainConfig::default() };
-        assert!(matches!(network.train(&patterns, &config), Err(TrainError::InvalidConfig(_))), "{metric:?}");
+        assert_eq!(network.train(&patterns, &config), Err(TrainError::InvalidConfig(reason)), "{metric:?}");
     }
     let mut weighted = patterns.clone();
     weighted[3] = weighted[3].clone().with_weight(-1.0);
