@@ -47,7 +47,7 @@ const MOUTH_HIDDEN: usize = 120;
 const PAPER_WEIGHT_IN_RICH: f32 = 32.0;
 
 /// The loss metric's ridge (see `patterns::output_metric`): the squared muscle error's share
-/// beside the squared pixel error. J is measured at rest, and at full strength some
+/// beside the squared pixel error. J is measured near rest, and at full strength some
 /// combinations it cannot see move the points after all; 0.2 keeps them small (0.01 left the
 /// closed test at 0.040–0.083 px, over Table 1 for fear and surprise).
 const METRIC_RIDGE: f32 = 0.2;
