@@ -131,7 +131,7 @@ fn an_unseen_blend_seen_through_another_camera_with_head_motion_is_regenerated_w
 
 /// The paper's regeneration takes the networks' estimate as it is; refining it against the
 /// measured points brings every expressive frame closer, and the mean error down by more
-/// than a fifth (measured: 0.27 px against 0.38 px).
+/// than a fifth (measured: 0.26 px against 0.38 px).
 #[test]
 fn refining_the_networks_estimate_against_the_points_brings_the_regenerated_face_closer() {
     let f = fixture();
