@@ -34,6 +34,25 @@ pub(crate) struct DenseGradient {
     pub(crate) biases: Vec<f32>,
 }
 
+impl DenseGradient {
+    /// The weights' and the biases' gradients, in that order, as [`Dense::parameters_mut`]
+    /// gives the parameters.
+    pub(crate) fn parts(&self) -> [&[f32]; 2] {
+        [&self.weights, &self.biases]
+    }
+
+    /// Every component set to zero.
+    pub(crate) fn clear(&mut self) {
+        self.weights.fill(0.0);
+        self.biases.fill(0.0);
+    }
+
+    /// Every component times `factor`.
+    pub(crate) fn scale(&mut self, factor: f32) {
+        self.weights.iter_mut().chain(&mut self.biases).for_each(|v| *v *= factor);
+    }
+}
+
 impl Dense {
     /// Glorot/Xavier uniform initialisation (Glorot and Bengio, AISTATS 2010):
     /// `W[i][j] ~ U(−a, a)` with `a = √(6 / (n + m))`, biases zero. This keeps the variance

@@ -77,7 +77,7 @@ impl OptimizerState {
     /// Applies one update with the mean mini-batch gradient.
     pub(crate) fn step(&mut self, learning_rate: f32, layers: &mut [Dense], gradient: &[DenseGradient]) {
         let parameters = layers.iter_mut().flat_map(Dense::parameters_mut);
-        let gradients = gradient.iter().flat_map(|g| [&g.weights[..], &g.biases[..]]);
+        let gradients = gradient.iter().flat_map(DenseGradient::parts);
         match self.optimizer {
             Optimizer::SgdMomentum { momentum } => {
                 for ((theta, g), v) in parameters.zip(gradients).zip(&mut self.first) {

@@ -279,7 +279,7 @@ impl lbfgs::Objective for Polish<'_> {
     fn evaluate(&mut self, x: &[f32], gradient: &mut [f32]) -> f64 {
         unflatten(x, &mut self.network);
         let loss = self.state.full_gradient(&self.network, self.training);
-        let parts = self.state.gradient.iter().flat_map(|g| [&g.weights[..], &g.biases[..]]);
+        let parts = self.state.gradient.iter().flat_map(DenseGradient::parts);
         for (g, &v) in gradient.iter_mut().zip(parts.flatten()) {
             *g = v;
         }
@@ -398,25 +398,10 @@ impl TrainingState {
     /// the patterns' weighted gradients; returns the weighted mean of the patterns' losses,
     /// each taken just before the step of its batch.
     fn epoch(&mut self, network: &mut Network, order: &[usize]) -> f32 {
-        let mut loss_sum = 0.0f64;
-        let mut weight_sum = 0.0f64;
+        let (mut loss_sum, mut weight_sum) = (0.0f64, 0.0f64);
         for batch in order.chunks(self.batch_size) {
-            for g in &mut self.gradient {
-                g.weights.fill(0.0);
-                g.biases.fill(0.0);
-            }
-            for &p in batch {
-                let (input, target, weight) = (self.data.input(p), self.data.target(p), self.data.weights[p]);
-                let loss = self.trace.accumulate_gradient(network, input, target, weight, &mut self.gradient);
-                loss_sum += f64::from(weight * loss);
-                weight_sum += f64::from(weight);
-            }
-            let mean = 1.0 / batch.len() as f32;
-            for g in &mut self.gradient {
-                for v in g.weights.iter_mut().chain(&mut g.biases) {
-                    *v *= mean;
-                }
-            }
+            self.accumulate(network, batch, &mut loss_sum, &mut weight_sum);
+            self.scale_gradient(1.0 / batch.len() as f32);
             self.optimizer.step(self.learning_rate, &mut network.layers, &self.gradient);
         }
         (loss_sum / weight_sum.max(f64::MIN_POSITIVE)) as f32
@@ -425,22 +410,26 @@ impl TrainingState {
     /// The weighted mean loss over the patterns `indices` and, in `self.gradient`, its
     /// gradient.
     fn full_gradient(&mut self, network: &Network, indices: &[usize]) -> f64 {
-        for g in &mut self.gradient {
-            g.weights.fill(0.0);
-            g.biases.fill(0.0);
-        }
         let (mut sum, mut weight_sum) = (0.0f64, 0.0f64);
+        self.accumulate(network, indices, &mut sum, &mut weight_sum);
+        self.scale_gradient((1.0 / weight_sum.max(f64::MIN_POSITIVE)) as f32);
+        sum / weight_sum.max(f64::MIN_POSITIVE)
+    }
+
+    /// Sets `self.gradient` to the sum of the patterns' weighted gradients, and adds their
+    /// weighted losses to `loss_sum` and their weights to `weight_sum`.
+    fn accumulate(&mut self, network: &Network, indices: &[usize], loss_sum: &mut f64, weight_sum: &mut f64) {
+        self.gradient.iter_mut().for_each(DenseGradient::clear);
         for &p in indices {
             let (input, target, weight) = (self.data.input(p), self.data.target(p), self.data.weights[p]);
-            sum +=
-                f64::from(weight * self.trace.accumulate_gradient(network, input, target, weight, &mut self.gradient));
-            weight_sum += f64::from(weight);
+            let loss = self.trace.accumulate_gradient(network, input, target, weight, &mut self.gradient);
+            *loss_sum += f64::from(weight * loss);
+            *weight_sum += f64::from(weight);
         }
-        let mean = (1.0 / weight_sum.max(f64::MIN_POSITIVE)) as f32;
-        for g in &mut self.gradient {
-            g.weights.iter_mut().chain(&mut g.biases).for_each(|v| *v *= mean);
-        }
-        sum / weight_sum.max(f64::MIN_POSITIVE)
+    }
+
+    fn scale_gradient(&mut self, factor: f32) {
+        self.gradient.iter_mut().for_each(|g| g.scale(factor));
     }
 
     /// Weighted mean loss over the patterns `indices`.
