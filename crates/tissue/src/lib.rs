@@ -264,7 +264,8 @@ struct Attempt {
 }
 
 enum Engine {
-    Cpu,
+    /// The CPU twin, with the springs and elements grouped for its SIMD lanes.
+    Cpu(cpu::settle::Lanes),
     Gpu(Box<GpuSettle>),
 }
 
@@ -290,7 +291,7 @@ impl Solver {
     /// A solver for `tissue` on `backend`.
     pub fn new(tissue: std::sync::Arc<Tissue>, backend: ::gpu::Backend) -> Self {
         let engine = match backend {
-            ::gpu::Backend::Cpu => Engine::Cpu,
+            ::gpu::Backend::Cpu => Engine::Cpu(cpu::settle::Lanes::new(&tissue)),
             ::gpu::Backend::Gpu(context) => Engine::Gpu(Box::new(GpuSettle::new(context, &tissue))),
         };
         Self { tissue, engine }
@@ -304,7 +305,7 @@ impl Solver {
     /// "cpu" or the GPU adapter.
     pub fn backend_name(&self) -> String {
         match &self.engine {
-            Engine::Cpu => "cpu".into(),
+            Engine::Cpu(_) => "cpu".into(),
             Engine::Gpu(g) => format!("gpu: {}", g.context().describe()),
         }
     }
@@ -457,10 +458,10 @@ impl Solver {
                 controls[b].iterations = if done[b] || first { 0 } else { interval.min(limit - steps[b]) };
             }
             let reports = match &mut self.engine {
-                Engine::Cpu => buffers
+                Engine::Cpu(lanes) => buffers
                     .par_iter_mut()
                     .zip(controls.par_iter_mut())
-                    .map(|(buffer, control)| cpu::settle::settle(&tissue, &uniforms, buffer, control))
+                    .map(|(buffer, control)| cpu::settle::settle(&tissue, lanes, &uniforms, buffer, control))
                     .collect::<Vec<_>>(),
                 Engine::Gpu(gpu) => {
                     let reports = gpu.run_chunk(&controls)?;
@@ -584,9 +585,6 @@ fn initial_buffers(tissue: &Tissue, state: &TissueState, drive: &Drive) -> Simul
         displacements_cm: [displacements.clone(), displacements],
         steps_cm: state.steps_cm.iter().map(|p| [p[0], p[1], p[2], 0.0]).collect(),
         loads,
-        element_energies: vec![0.0; tissue.elements.len()],
-        spring_forces: vec![[0.0; 4]; tissue.springs.len()],
-        spring_energies: vec![0.0; tissue.springs.len()],
-        element_forces: vec![[0.0; 4]; 6 * tissue.elements.len()],
+        sums: cpu::settle::NodeSums::new(tissue.node_count()),
     }
 }

@@ -1,19 +1,26 @@
-//! CPU twin of `shaders/settle.wgsl`: the same functions in the same order, applied to one
-//! simulation of the batch (the kernel's workgroup). Read the two side by side; the kernel's
-//! comments explain the method. One simulation runs on the calling thread: the batch is
-//! spread over threads a simulation at a time, as the kernel spreads it over workgroups (a
-//! lone simulation's steps are too short, about 0.2 ms, to share between threads).
+//! CPU twin of `shaders/settle.wgsl`: the same functions, applied to one simulation of the
+//! batch (the kernel's workgroup). Read the two side by side; the kernel's comments explain
+//! the method. Two things differ in form, not in result:
+//! - springs and elements are computed four at a time, one per SIMD lane ([`Lanes`]), each
+//!   lane with the kernel's operations in the kernel's order;
+//! - phase one sums each spring's and element's result into its nodes as it goes
+//!   ([`NodeSums`]) where the kernel's phase two gathers them, in the same order.
+//!
+//! One simulation runs on the calling thread: the batch is spread over threads a simulation
+//! at a time, as the kernel spreads it over workgroups (a lone simulation's step, about
+//! 0.09 ms, is too short to share between threads).
 
 use crate::gpu::SettleUniforms;
 use crate::layered::{Element, NodeStatic, Spring, Tissue};
 use crate::{Control, StepReport};
-use glam::{Vec3, Vec3A, Vec4};
+use glam::{Mat4, Vec3, Vec3A, Vec4};
 
 const LAYER_FASCIA: u32 = 1;
 const LAYER_SKULL: u32 = 2;
 const CONTACT_TOLERANCE_CM: f32 = 1e-4;
 
-/// One simulation's buffers, laid out as the kernel sees its slice of the batch.
+/// One simulation's buffers: its slice of the kernel's state and loads, and the per-node
+/// sums of phase one.
 #[derive(Clone, Debug)]
 pub struct SimulationBuffers {
     /// The two displacement halves (cm); `control.parity` says which is current.
@@ -22,25 +29,123 @@ pub struct SimulationBuffers {
     pub steps_cm: Vec<[f32; 4]>,
     /// Per node: applied force (N), rest target minus rest position (cm), skull normal.
     pub loads: Vec<[f32; 4]>,
-    /// Phase one: each element's energy (N·cm).
-    pub element_energies: Vec<f32>,
-    /// Phase one: each spring's force on end a (N) and tangent stiffness (N/cm).
-    pub spring_forces: Vec<[f32; 4]>,
-    /// Phase one: each spring's energy (N·cm).
-    pub spring_energies: Vec<f32>,
-    /// Phase one: each element corner's volume-preservation force (N), six per element.
-    pub element_forces: Vec<[f32; 4]>,
+    /// Phase one, per node: what its springs and elements contribute.
+    pub sums: NodeSums,
+}
+
+/// Per node, the sums the kernel's phase two gathers from phase one's per-spring and
+/// per-element results. The twin scatters each result into its nodes as it is computed, in
+/// spring order and then element order, which is the order of every node's adjacency lists:
+/// each sum takes the same terms in the same order as the kernel's gather.
+#[derive(Clone, Debug)]
+pub struct NodeSums {
+    /// Net force of springs and elements (N).
+    pub force_n: Vec<Vec3A>,
+    /// Tangent stiffness D_i: the static part plus each spring's (N/cm).
+    pub stiffness_n_per_cm: Vec<f32>,
+    /// Share of the springs' and elements' energy (N·cm); summed only for the report.
+    pub energy_n_cm: Vec<f32>,
+}
+
+impl NodeSums {
+    /// Sums for `node_count` nodes.
+    pub fn new(node_count: usize) -> Self {
+        Self {
+            force_n: vec![Vec3A::ZERO; node_count],
+            stiffness_n_per_cm: vec![0.0; node_count],
+            energy_n_cm: vec![0.0; node_count],
+        }
+    }
+}
+
+/// Springs per group: the twin computes a group's springs side by side, one per SIMD lane.
+const LANES: usize = 4;
+
+/// The tissue's springs and elements in groups of [`LANES`], field by field, for the twin's
+/// SIMD lanes. A last group that is not full has lanes that are computed but not used.
+#[derive(Clone, Debug)]
+pub struct Lanes {
+    springs: Vec<SpringGroup>,
+    elements: Vec<ElementGroup>,
+}
+
+#[derive(Clone, Debug)]
+struct ElementGroup {
+    nodes: [[u32; 6]; LANES],
+    rest_volume_cm3: Vec4,
+    stiffness_n_per_cm2: Vec4,
+    /// Lanes that hold an element of the tissue.
+    used: usize,
+}
+
+#[derive(Clone, Debug)]
+struct SpringGroup {
+    a: [u32; LANES],
+    b: [u32; LANES],
+    /// Rest vector components, x, y and z (cm).
+    rest_vector_cm: [Vec4; 3],
+    rest_length_cm: Vec4,
+    law: SpringLaw,
+    /// Lanes that hold a spring of the tissue.
+    used: usize,
+}
+
+impl Lanes {
+    /// Groups the tissue's springs and elements in order.
+    pub fn new(tissue: &Tissue) -> Self {
+        let pad = Spring {
+            a: 0,
+            b: 0,
+            rest_length_cm: 1.0,
+            stiffness_n_per_cm: 0.0,
+            stiff_stiffness_n_per_cm: 0.0,
+            strain_threshold: 1.0,
+            rest_vector_cm: [1.0, 0.0, 0.0],
+            _pad: [0; 3],
+        };
+        let springs = tissue
+            .springs
+            .chunks(LANES)
+            .map(|chunk| {
+                let lane = |l: usize| chunk.get(l).unwrap_or(&pad);
+                let lanes = |f: &dyn Fn(&Spring) -> f32| Vec4::from_array(std::array::from_fn(|l| f(lane(l))));
+                SpringGroup {
+                    a: std::array::from_fn(|l| lane(l).a),
+                    b: std::array::from_fn(|l| lane(l).b),
+                    rest_vector_cm: std::array::from_fn(|c| lanes(&|s| s.rest_vector_cm[c])),
+                    rest_length_cm: lanes(&|s| s.rest_length_cm),
+                    law: SpringLaw {
+                        stiffness_n_per_cm: lanes(&|s| s.stiffness_n_per_cm),
+                        stiff_stiffness_n_per_cm: lanes(&|s| s.stiff_stiffness_n_per_cm),
+                        knee_cm: lanes(&|s| s.strain_threshold * s.rest_length_cm),
+                    },
+                    used: chunk.len(),
+                }
+            })
+            .collect();
+        let pad = Element { nodes: [0; 6], rest_volume_cm3: 1.0, stiffness_n_per_cm2: 0.0 };
+        let elements = tissue
+            .elements
+            .chunks(LANES)
+            .map(|chunk| {
+                let lane = |l: usize| chunk.get(l).unwrap_or(&pad);
+                ElementGroup {
+                    nodes: std::array::from_fn(|l| lane(l).nodes),
+                    rest_volume_cm3: Vec4::from_array(std::array::from_fn(|l| lane(l).rest_volume_cm3)),
+                    stiffness_n_per_cm2: Vec4::from_array(std::array::from_fn(|l| lane(l).stiffness_n_per_cm2)),
+                    used: chunk.len(),
+                }
+            })
+            .collect();
+        Self { springs, elements }
+    }
 }
 
 struct View<'a> {
     uniforms: &'a SettleUniforms,
-    topology: &'a [u32],
     node_static: &'a [NodeStatic],
     loads: &'a [[f32; 4]],
-    element_energies: &'a [f32],
-    spring_forces: &'a [[f32; 4]],
-    spring_energies: &'a [f32],
-    element_forces: &'a [[f32; 4]],
+    sums: &'a NodeSums,
 }
 
 fn xyz(v: [f32; 4]) -> Vec3 {
@@ -51,62 +156,129 @@ fn rest_position(node_static: &[NodeStatic], i: usize) -> Vec3 {
     Vec3::from(node_static[i].rest_position_cm)
 }
 
-fn position(node_static: &[NodeStatic], displacements: &[[f32; 4]], i: usize) -> Vec3 {
-    rest_position(node_static, i) + xyz(displacements[i])
+/// Biphasic springs' laws, one spring per lane: stiffness below and beyond the knee.
+#[derive(Clone, Copy, Debug)]
+struct SpringLaw {
+    stiffness_n_per_cm: Vec4,
+    stiff_stiffness_n_per_cm: Vec4,
+    /// The strain threshold times the rest length (cm).
+    knee_cm: Vec4,
 }
 
-fn spring_tension(s: &Spring, delta_cm: f32) -> f32 {
-    let knee_cm = s.strain_threshold * s.rest_length_cm;
+fn spring_tension(s: &SpringLaw, delta_cm: Vec4) -> Vec4 {
+    let knee_cm = s.knee_cm;
     let magnitude = delta_cm.abs();
-    let mut tension = s.stiffness_n_per_cm * magnitude;
-    if magnitude > knee_cm {
-        tension = s.stiffness_n_per_cm * knee_cm + s.stiff_stiffness_n_per_cm * (magnitude - knee_cm);
-    }
-    wgsl_sign(delta_cm) * tension
+    let below = s.stiffness_n_per_cm * magnitude;
+    let beyond = s.stiffness_n_per_cm * knee_cm + s.stiff_stiffness_n_per_cm * (magnitude - knee_cm);
+    wgsl_sign(delta_cm) * Vec4::select(magnitude.cmpgt(knee_cm), beyond, below)
 }
 
-fn spring_tangent_stiffness(s: &Spring, delta_cm: f32) -> f32 {
-    if delta_cm.abs() > s.strain_threshold * s.rest_length_cm {
-        s.stiff_stiffness_n_per_cm
-    } else {
-        s.stiffness_n_per_cm
-    }
+fn spring_tangent_stiffness(s: &SpringLaw, delta_cm: Vec4) -> Vec4 {
+    Vec4::select(delta_cm.abs().cmpgt(s.knee_cm), s.stiff_stiffness_n_per_cm, s.stiffness_n_per_cm)
 }
 
-fn spring_energy(s: &Spring, delta_cm: f32) -> f32 {
-    let knee_cm = s.strain_threshold * s.rest_length_cm;
+fn spring_energy(s: &SpringLaw, delta_cm: Vec4) -> Vec4 {
+    let knee_cm = s.knee_cm;
     let magnitude = delta_cm.abs();
-    if magnitude <= knee_cm {
-        return 0.5 * s.stiffness_n_per_cm * magnitude * magnitude;
-    }
+    let half = Vec4::splat(0.5);
+    let below = half * s.stiffness_n_per_cm * magnitude * magnitude;
     let beyond = magnitude - knee_cm;
-    0.5 * s.stiffness_n_per_cm * knee_cm * knee_cm
+    let above = half * s.stiffness_n_per_cm * knee_cm * knee_cm
         + s.stiffness_n_per_cm * knee_cm * beyond
-        + 0.5 * s.stiff_stiffness_n_per_cm * beyond * beyond
+        + half * s.stiff_stiffness_n_per_cm * beyond * beyond;
+    Vec4::select(magnitude.cmple(knee_cm), below, above)
 }
 
 /// WGSL's `sign`: 0 at 0.
-fn wgsl_sign(x: f32) -> f32 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
+fn wgsl_sign(x: Vec4) -> Vec4 {
+    Vec4::select(x.cmpgt(Vec4::ZERO), Vec4::ONE, Vec4::select(x.cmplt(Vec4::ZERO), Vec4::NEG_ONE, Vec4::ZERO))
+}
+
+/// What phase one computes for a group of springs, one per lane: each spring's force on its
+/// end a (N), its tangent stiffness (N/cm) and its energy (N·cm). The kernel's
+/// `spring_force` on one spring; each lane takes the same operations in the same order.
+struct GroupForces {
+    force_n: [Vec3A; LANES],
+    tangent_stiffness_n_per_cm: [f32; LANES],
+    energy_n_cm: [f32; LANES],
+}
+
+fn spring_force(displacements: &[[f32; 4]], g: &SpringGroup) -> GroupForces {
+    // Per spring (a column) b's displacement minus a's, turned into one lane vector per axis.
+    let columns: [Vec4; LANES] = std::array::from_fn(|l| {
+        Vec4::from(displacements[g.b[l] as usize]) - Vec4::from(displacements[g.a[l] as usize])
+    });
+    let axes = Mat4::from_cols(columns[0], columns[1], columns[2], columns[3]).transpose();
+    let d = [g.rest_vector_cm[0] + axes.x_axis, g.rest_vector_cm[1] + axes.y_axis, g.rest_vector_cm[2] + axes.z_axis];
+    let length_cm = Vec4::from_array((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).to_array().map(f32::sqrt));
+    let delta_cm = length_cm - g.rest_length_cm;
+    let scale =
+        Vec4::select(length_cm.cmpgt(Vec4::splat(1e-12)), spring_tension(&g.law, delta_cm) / length_cm, Vec4::ZERO);
+    let forces = Mat4::from_cols(scale * d[0], scale * d[1], scale * d[2], Vec4::ZERO).transpose();
+    GroupForces {
+        force_n: [forces.x_axis, forces.y_axis, forces.z_axis, forces.w_axis].map(Vec3A::from_vec4),
+        tangent_stiffness_n_per_cm: spring_tangent_stiffness(&g.law, delta_cm).to_array(),
+        energy_n_cm: spring_energy(&g.law, delta_cm).to_array(),
     }
 }
 
-fn spring_force(displacements: &[[f32; 4]], s: &Spring) -> ([f32; 4], f32) {
-    // Vec3A: the same arithmetic in SIMD lanes.
-    let lanes = |v: [f32; 4]| Vec3A::from_vec4(Vec4::from(v));
-    let d = Vec3A::from(s.rest_vector_cm) + (lanes(displacements[s.b as usize]) - lanes(displacements[s.a as usize]));
-    let length_cm = d.length();
-    let delta_cm = length_cm - s.rest_length_cm;
-    let mut force = Vec3A::ZERO;
-    if length_cm > 1e-12 {
-        force = (spring_tension(s, delta_cm) / length_cm) * d;
+/// A 3-vector per lane: x, y and z each across the lanes of a group.
+#[derive(Clone, Copy, Debug)]
+struct Lanes3 {
+    x: Vec4,
+    y: Vec4,
+    z: Vec4,
+}
+
+impl Lanes3 {
+    const ZERO: Self = Self { x: Vec4::ZERO, y: Vec4::ZERO, z: Vec4::ZERO };
+
+    /// Lane l from column l's x, y and z.
+    fn from_columns(columns: [Vec4; LANES]) -> Self {
+        let rows = Mat4::from_cols(columns[0], columns[1], columns[2], columns[3]).transpose();
+        Self { x: rows.x_axis, y: rows.y_axis, z: rows.z_axis }
     }
-    ([force.x, force.y, force.z, spring_tangent_stiffness(s, delta_cm)], spring_energy(s, delta_cm))
+
+    /// Every lane holds `v`.
+    fn splat(v: Vec3) -> Self {
+        Self { x: Vec4::splat(v.x), y: Vec4::splat(v.y), z: Vec4::splat(v.z) }
+    }
+
+    /// The vector of each lane.
+    fn columns(self) -> [Vec3A; LANES] {
+        let columns = Mat4::from_cols(self.x, self.y, self.z, Vec4::ZERO).transpose();
+        [columns.x_axis, columns.y_axis, columns.z_axis, columns.w_axis].map(Vec3A::from_vec4)
+    }
+
+    fn scale(self, s: Vec4) -> Self {
+        Self { x: s * self.x, y: s * self.y, z: s * self.z }
+    }
+
+    fn divide(self, s: Vec4) -> Self {
+        Self { x: self.x / s, y: self.y / s, z: self.z / s }
+    }
+
+    fn dot(self, o: Self) -> Vec4 {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+
+    fn cross(self, o: Self) -> Self {
+        Self { x: self.y * o.z - self.z * o.y, y: self.z * o.x - self.x * o.z, z: self.x * o.y - self.y * o.x }
+    }
+}
+
+impl std::ops::Add for Lanes3 {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Self { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
+    }
+}
+
+impl std::ops::Sub for Lanes3 {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        Self { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
+    }
 }
 
 /// Signed volume of a prism and its gradient with respect to each corner. The side faces are
@@ -118,36 +290,57 @@ fn spring_force(displacements: &[[f32; 4]], s: &Spring) -> ([f32; 4], f32) {
 ///   dV/db_k = ((Q_(k+1) - Q_(k-1)) x D + S) / 36.
 /// Corners are taken relative to corner 0 to keep f32 precision.
 pub(crate) fn prism_volume(corners: [Vec3; 6]) -> (f32, [Vec3; 6]) {
-    // Vec3A: the same arithmetic in SIMD lanes.
-    let c = corners.map(Vec3A::from);
-    let a = [Vec3A::ZERO, c[1] - c[0], c[2] - c[0]];
-    let b = [c[3] - c[0], c[4] - c[0], c[5] - c[0]];
-    let p = [0, 1, 2].map(|i| 2.0 * a[i] + b[i]);
-    let q = [0, 1, 2].map(|i| a[i] + 2.0 * b[i]);
-    let mut s = Vec3A::ZERO;
-    for i in 0..3 {
-        s += p[i].cross(a[(i + 1) % 3]) + q[i].cross(b[(i + 1) % 3]);
-    }
-    let d = (b[0] + b[1] + b[2]) - (a[0] + a[1] + a[2]);
-    let mut gradient = [Vec3::ZERO; 6];
-    for k in 0..3 {
-        let (next, previous) = ((k + 1) % 3, (k + 2) % 3);
-        gradient[k] = Vec3::from(((p[next] - p[previous]).cross(d) - s) / 36.0);
-        gradient[k + 3] = Vec3::from(((q[next] - q[previous]).cross(d) + s) / 36.0);
-    }
-    (d.dot(s) / 36.0, gradient)
+    let (volume, gradient) = prism_volumes(corners.map(Lanes3::splat));
+    (volume.x, gradient.map(|g| Vec3::from(g.columns()[0])))
 }
 
-fn element_force(node_static: &[NodeStatic], displacements: &[[f32; 4]], e: &Element, forces: &mut [[f32; 4]]) -> f32 {
-    let (volume, gradient) = prism_volume(e.nodes.map(|i| position(node_static, displacements, i as usize)));
-    let rest = e.rest_volume_cm3.abs();
-    let excess = volume - e.rest_volume_cm3;
-    let pressure = e.stiffness_n_per_cm2 * excess / rest;
-    for (out, g) in forces.iter_mut().zip(gradient) {
-        let f = -pressure * g;
-        *out = [f.x, f.y, f.z, 0.0];
+/// [`prism_volume`] of one prism per lane.
+#[inline(always)]
+fn prism_volumes(c: [Lanes3; 6]) -> (Vec4, [Lanes3; 6]) {
+    let two = Vec4::splat(2.0);
+    let a = [Lanes3::ZERO, c[1] - c[0], c[2] - c[0]];
+    let b = [c[3] - c[0], c[4] - c[0], c[5] - c[0]];
+    let p = [0, 1, 2].map(|i| a[i].scale(two) + b[i]);
+    let q = [0, 1, 2].map(|i| a[i] + b[i].scale(two));
+    let mut s = Lanes3::ZERO;
+    for i in 0..3 {
+        s = s + (p[i].cross(a[(i + 1) % 3]) + q[i].cross(b[(i + 1) % 3]));
     }
-    0.5 * e.stiffness_n_per_cm2 * excess * excess / rest
+    let d = (b[0] + b[1] + b[2]) - (a[0] + a[1] + a[2]);
+    let thirty_six = Vec4::splat(36.0);
+    let mut gradient = [Lanes3::ZERO; 6];
+    for k in 0..3 {
+        let (next, previous) = ((k + 1) % 3, (k + 2) % 3);
+        gradient[k] = ((p[next] - p[previous]).cross(d) - s).divide(thirty_six);
+        gradient[k + 3] = ((q[next] - q[previous]).cross(d) + s).divide(thirty_six);
+    }
+    (d.dot(s) / thirty_six, gradient)
+}
+
+/// Each lane's element's volume-preservation force on each corner (N) and its energy (N·cm).
+fn element_force(
+    node_static: &[NodeStatic],
+    displacements: &[[f32; 4]],
+    g: &ElementGroup,
+) -> ([[Vec3A; 6]; LANES], Vec4) {
+    // A corner's position: rest position plus displacement (the rest position's w is the
+    // node's mass, and the displacement's w is 0; only x, y and z are used).
+    let position = |node: u32| {
+        let i = node as usize;
+        let r = node_static[i].rest_position_cm;
+        Vec4::new(r[0], r[1], r[2], 0.0) + Vec4::from(displacements[i])
+    };
+    let corners: [Lanes3; 6] =
+        std::array::from_fn(|k| Lanes3::from_columns(std::array::from_fn(|l| position(g.nodes[l][k]))));
+    let (volume, gradient) = prism_volumes(corners);
+    let rest = g.rest_volume_cm3.abs();
+    let excess = volume - g.rest_volume_cm3;
+    let pressure = g.stiffness_n_per_cm2 * excess / rest;
+    let forces = gradient.map(|gradient| gradient.scale(-pressure).columns());
+    (
+        std::array::from_fn(|l| forces.map(|corner| corner[l])),
+        Vec4::splat(0.5) * g.stiffness_n_per_cm2 * excess * excess / rest,
+    )
 }
 
 fn skull_height(view: &View, displacements: &[[f32; 4]], i: usize, normal: Vec3) -> f32 {
@@ -164,44 +357,13 @@ struct NodeForce {
 }
 
 fn node_force(view: &View, displacements: &[[f32; 4]], i: usize, with_energy: bool) -> NodeForce {
-    let u = view.uniforms;
     let info = &view.node_static[i];
     let load_base = i * 3;
     let applied = xyz(view.loads[load_base]);
     let target_offset = xyz(view.loads[load_base + 1]);
-    let mut force = Vec3::ZERO;
-    let mut stiffness = info.static_stiffness_n_per_cm;
-    let mut energy = 0.0;
-
-    let spring_begin = view.topology[i];
-    let spring_end = view.topology[i + 1];
-    for l in spring_begin..spring_end {
-        let link = view.topology[(u.spring_links_offset + l) as usize];
-        let index = (link >> 1) as usize;
-        let tension = view.spring_forces[index];
-        if link & 1 == 1 {
-            force -= xyz(tension);
-        } else {
-            force += xyz(tension);
-        }
-        stiffness += tension[3];
-        if with_energy {
-            energy += 0.5 * view.spring_energies[index];
-        }
-    }
-
-    let element_offsets = u.element_links_offset as usize;
-    let element_begin = view.topology[element_offsets + i];
-    let element_end = view.topology[element_offsets + i + 1];
-    let element_links = u.element_links_offset + u.node_count + 1;
-    for l in element_begin..element_end {
-        let link = view.topology[(element_links + l) as usize];
-        let e_index = (link >> 3) as usize;
-        force += xyz(view.element_forces[e_index * 6 + (link & 7) as usize]);
-        if with_energy {
-            energy += view.element_energies[e_index] / 6.0;
-        }
-    }
+    let mut force = Vec3::from(view.sums.force_n[i]);
+    let stiffness = view.sums.stiffness_n_per_cm[i];
+    let mut energy = if with_energy { view.sums.energy_n_cm[i] } else { 0.0 };
 
     let offset = xyz(displacements[i]) - target_offset;
     force += applied - info.restoration_n_per_cm * offset;
@@ -249,34 +411,40 @@ fn step_node(view: &View, src: &[[f32; 4]], dst: &mut [f32; 4], step: &mut [f32;
     *step = [u.x, u.y, u.z, 0.0];
 }
 
-struct PhaseOne<'a> {
-    spring_forces: &'a mut [[f32; 4]],
-    spring_energies: &'a mut [f32],
-    element_forces: &'a mut [[f32; 4]],
-    element_energies: &'a mut [f32],
-}
-
-fn springs_into(displacements: &[[f32; 4]], springs: &[Spring], forces: &mut [[f32; 4]], energies: &mut [f32]) {
-    for ((force, energy), s) in forces.iter_mut().zip(energies.iter_mut()).zip(springs) {
-        (*force, *energy) = spring_force(displacements, s);
+/// Phase one: every spring's and element's forces, summed into their nodes; with
+/// `WITH_ENERGY` their energies too (only the report needs them).
+fn phase_one<const WITH_ENERGY: bool>(tissue: &Tissue, lanes: &Lanes, displacements: &[[f32; 4]], sums: &mut NodeSums) {
+    sums.force_n.fill(Vec3A::ZERO);
+    for (stiffness, info) in sums.stiffness_n_per_cm.iter_mut().zip(&tissue.node_static) {
+        *stiffness = info.static_stiffness_n_per_cm;
     }
-}
-
-fn elements_into(
-    node_static: &[NodeStatic],
-    displacements: &[[f32; 4]],
-    elements: &[Element],
-    forces: &mut [[f32; 4]],
-    energies: &mut [f32],
-) {
-    for ((forces, energy), e) in forces.chunks_exact_mut(6).zip(energies.iter_mut()).zip(elements) {
-        *energy = element_force(node_static, displacements, e, forces);
+    sums.energy_n_cm.fill(0.0);
+    for g in &lanes.springs {
+        let forces = spring_force(displacements, g);
+        for l in 0..g.used {
+            let (a, b) = (g.a[l] as usize, g.b[l] as usize);
+            sums.force_n[a] += forces.force_n[l];
+            sums.force_n[b] -= forces.force_n[l];
+            sums.stiffness_n_per_cm[a] += forces.tangent_stiffness_n_per_cm[l];
+            sums.stiffness_n_per_cm[b] += forces.tangent_stiffness_n_per_cm[l];
+            if WITH_ENERGY {
+                sums.energy_n_cm[a] += 0.5 * forces.energy_n_cm[l];
+                sums.energy_n_cm[b] += 0.5 * forces.energy_n_cm[l];
+            }
+        }
     }
-}
-
-fn phase_one(tissue: &Tissue, displacements: &[[f32; 4]], out: PhaseOne) {
-    springs_into(displacements, &tissue.springs, out.spring_forces, out.spring_energies);
-    elements_into(&tissue.node_static, displacements, &tissue.elements, out.element_forces, out.element_energies);
+    for g in &lanes.elements {
+        let (forces, energy) = element_force(&tissue.node_static, displacements, g);
+        let energy = energy.to_array();
+        for l in 0..g.used {
+            for (&node, force) in g.nodes[l].iter().zip(forces[l]) {
+                sums.force_n[node as usize] += force;
+                if WITH_ENERGY {
+                    sums.energy_n_cm[node as usize] += energy[l] / 6.0;
+                }
+            }
+        }
+    }
 }
 
 fn nodes_into(view: &View, src: &[[f32; 4]], dst: &mut [[f32; 4]], steps: &mut [[f32; 4]]) {
@@ -289,49 +457,24 @@ fn nodes_into(view: &View, src: &[[f32; 4]], dst: &mut [[f32; 4]], steps: &mut [
 /// report on the state reached. Updates `control` as the kernel does.
 pub fn settle(
     tissue: &Tissue,
+    lanes: &Lanes,
     uniforms: &SettleUniforms,
     buffers: &mut SimulationBuffers,
     control: &mut Control,
 ) -> StepReport {
     let node_count = uniforms.node_count as usize;
-    let SimulationBuffers {
-        displacements_cm: [half0, half1],
-        steps_cm,
-        loads,
-        element_energies,
-        spring_forces,
-        spring_energies,
-        element_forces,
-    } = buffers;
+    let SimulationBuffers { displacements_cm: [half0, half1], steps_cm, loads, sums } = buffers;
     for it in 0..control.iterations {
         let src_index = (control.parity + it) % 2;
         let (src, dst) = if src_index == 0 { (&*half0, &mut *half1) } else { (&*half1, &mut *half0) };
-        phase_one(tissue, src, PhaseOne { spring_forces, spring_energies, element_forces, element_energies });
-        let view = View {
-            uniforms,
-            topology: &tissue.topology,
-            node_static: &tissue.node_static,
-            loads,
-            element_energies,
-            spring_forces,
-            spring_energies,
-            element_forces,
-        };
+        phase_one::<false>(tissue, lanes, src, sums);
+        let view = View { uniforms, node_static: &tissue.node_static, loads, sums };
         nodes_into(&view, src, dst, steps_cm);
     }
     let half = (control.parity + control.iterations) % 2;
     let displacements = if half == 0 { &*half0 } else { &*half1 };
-    phase_one(tissue, displacements, PhaseOne { spring_forces, spring_energies, element_forces, element_energies });
-    let view = View {
-        uniforms,
-        topology: &tissue.topology,
-        node_static: &tissue.node_static,
-        loads,
-        element_energies,
-        spring_forces,
-        spring_energies,
-        element_forces,
-    };
+    phase_one::<true>(tissue, lanes, displacements, sums);
+    let view = View { uniforms, node_static: &tissue.node_static, loads, sums };
 
     let mut report = StepReport { max_residual_n: 0.0, energy_n_cm: 0.0, max_step_cm: 0.0, non_finite: 0 };
     #[allow(clippy::needless_range_loop)] // i indexes several arrays, as in the kernel
