@@ -274,6 +274,66 @@ fn gpu_and_cpu_backends_settle_to_the_same_positions() {
     }
 }
 
+/// A patch of 7 × 5 vertices 0.5 cm apart on a cylinder of radius 6 cm, with its last
+/// `dropped` triangles left out.
+fn curved_patch(dropped: usize) -> Arc<Tissue> {
+    let (columns, rows) = (7u32, 5u32);
+    let positions_cm = (0..rows)
+        .flat_map(|r| {
+            (0..columns).map(move |c| {
+                let angle = (c as f32 - 3.0) * 0.5 / 6.0;
+                [6.0 * angle.sin(), r as f32 * 0.5, 6.0 * angle.cos()]
+            })
+        })
+        .collect();
+    let mut faces = Vec::new();
+    for r in 0..rows - 1 {
+        for c in 0..columns - 1 {
+            let v = r * columns + c;
+            faces.push(vec![v, v + 1, v + columns + 1]);
+            faces.push(vec![v, v + columns + 1, v + columns]);
+        }
+    }
+    faces.truncate(faces.len() - dropped);
+    let surface = SurfaceMesh::from_parts("curved patch", positions_cm, faces, None).expect("a valid patch");
+    Arc::new(Tissue::build(surface, TissueParams::default()).expect("a stable tissue"))
+}
+
+#[test]
+fn the_cpu_twin_agrees_with_the_kernel_when_the_springs_or_prisms_do_not_fill_its_lanes() {
+    // The whole patch has 2 springs over whole groups of four; without its last triangle it
+    // has 2 prisms over (on a disc the two cannot both be off: E + V and the triangle count
+    // differ in parity).
+    let patches = [curved_patch(0), curved_patch(1)];
+    assert_eq!(patches[0].springs.len() % 4, 2, "{} springs", patches[0].springs.len());
+    assert_eq!(patches[1].elements.len() % 4, 2, "{} prisms", patches[1].elements.len());
+    let Some(context) = gpu::GpuContext::for_tests() else {
+        return;
+    };
+    for tissue in patches {
+        let mut drive = Drive::at_rest(&tissue);
+        // The last vertex's fascia (in the last springs and prisms) and a middle one pulled.
+        let last = tissue.surface_count() - 1;
+        drive.applied_force_n[tissue.fascia(last)] = [0.03, 0.01, 0.02];
+        drive.applied_force_n[tissue.fascia(17)] = [-0.02, 0.02, 0.0];
+        let mut on_cpu = TissueState::at_rest(&tissue);
+        let mut on_gpu = on_cpu.clone();
+        cpu(&tissue).settle(&mut on_cpu, &drive).expect("cpu settles");
+        Solver::new(tissue.clone(), gpu::Backend::Gpu(context)).settle(&mut on_gpu, &drive).expect("gpu settles");
+        let largest = (0..tissue.node_count())
+            .map(|i| glam::Vec3::from(displacement_cm(&tissue, &on_cpu, i)).length())
+            .fold(0.0, f32::max);
+        let worst = (0..tissue.node_count())
+            .map(|i| {
+                glam::Vec3::from(displacement_cm(&tissue, &on_cpu, i))
+                    .distance(glam::Vec3::from(displacement_cm(&tissue, &on_gpu, i)))
+            })
+            .fold(0.0, f32::max);
+        assert!(largest > 0.01, "the pull moves the patch: {largest} cm");
+        assert!(worst <= 0.01 * largest, "displacements differ by {worst} cm of {largest} cm");
+    }
+}
+
 #[test]
 fn the_gpu_backend_is_deterministic_and_its_batch_equals_single_runs() {
     let Some(context) = gpu::GpuContext::for_tests() else {
