@@ -39,10 +39,10 @@ pub struct SimulationBuffers {
 /// each sum takes the same terms in the same order as the kernel's gather.
 #[derive(Clone, Debug)]
 pub struct NodeSums {
-    /// Net force of springs and elements (N).
-    pub force_n: Vec<Vec3A>,
-    /// Tangent stiffness D_i: the static part plus each spring's (N/cm).
-    pub stiffness_n_per_cm: Vec<f32>,
+    /// Net force of springs and elements in x, y, z (N), and in w the tangent stiffness
+    /// D_i: the static part plus each spring's (N/cm). One vector per node, so a spring adds
+    /// both to each of its ends at once.
+    pub force_and_stiffness: Vec<Vec4>,
     /// Share of the springs' and elements' energy (N·cm); summed only for the report.
     pub energy_n_cm: Vec<f32>,
 }
@@ -50,11 +50,7 @@ pub struct NodeSums {
 impl NodeSums {
     /// Sums for `node_count` nodes.
     pub fn new(node_count: usize) -> Self {
-        Self {
-            force_n: vec![Vec3A::ZERO; node_count],
-            stiffness_n_per_cm: vec![0.0; node_count],
-            energy_n_cm: vec![0.0; node_count],
-        }
+        Self { force_and_stiffness: vec![Vec4::ZERO; node_count], energy_n_cm: vec![0.0; node_count] }
     }
 }
 
@@ -195,11 +191,11 @@ fn wgsl_sign(x: Vec4) -> Vec4 {
 }
 
 /// What phase one computes for a group of springs, one per lane: each spring's force on its
-/// end a (N), its tangent stiffness (N/cm) and its energy (N·cm). The kernel's
-/// `spring_force` on one spring; each lane takes the same operations in the same order.
+/// end a (x, y, z; N) with its tangent stiffness (w; N/cm), and its energy (N·cm). The
+/// kernel's `spring_force` on one spring; each lane takes the same operations in the same
+/// order.
 struct GroupForces {
-    force_n: [Vec3A; LANES],
-    tangent_stiffness_n_per_cm: [f32; LANES],
+    force_and_stiffness: [Vec4; LANES],
     energy_n_cm: [f32; LANES],
 }
 
@@ -214,10 +210,10 @@ fn spring_force(displacements: &[[f32; 4]], g: &SpringGroup) -> GroupForces {
     let delta_cm = length_cm - g.rest_length_cm;
     let scale =
         Vec4::select(length_cm.cmpgt(Vec4::splat(1e-12)), spring_tension(&g.law, delta_cm) / length_cm, Vec4::ZERO);
-    let forces = Mat4::from_cols(scale * d[0], scale * d[1], scale * d[2], Vec4::ZERO).transpose();
+    let tangent = spring_tangent_stiffness(&g.law, delta_cm);
+    let forces = Mat4::from_cols(scale * d[0], scale * d[1], scale * d[2], tangent).transpose();
     GroupForces {
-        force_n: [forces.x_axis, forces.y_axis, forces.z_axis, forces.w_axis].map(Vec3A::from_vec4),
-        tangent_stiffness_n_per_cm: spring_tangent_stiffness(&g.law, delta_cm).to_array(),
+        force_and_stiffness: [forces.x_axis, forces.y_axis, forces.z_axis, forces.w_axis],
         energy_n_cm: spring_energy(&g.law, delta_cm).to_array(),
     }
 }
@@ -361,8 +357,9 @@ fn node_force(view: &View, displacements: &[[f32; 4]], i: usize, with_energy: bo
     let load_base = i * 3;
     let applied = xyz(view.loads[load_base]);
     let target_offset = xyz(view.loads[load_base + 1]);
-    let mut force = Vec3::from(view.sums.force_n[i]);
-    let stiffness = view.sums.stiffness_n_per_cm[i];
+    let sum = view.sums.force_and_stiffness[i];
+    let mut force = sum.truncate();
+    let stiffness = sum.w;
     let mut energy = if with_energy { view.sums.energy_n_cm[i] } else { 0.0 };
 
     let offset = xyz(displacements[i]) - target_offset;
@@ -414,19 +411,18 @@ fn step_node(view: &View, src: &[[f32; 4]], dst: &mut [f32; 4], step: &mut [f32;
 /// Phase one: every spring's and element's forces, summed into their nodes; with
 /// `WITH_ENERGY` their energies too (only the report needs them).
 fn phase_one<const WITH_ENERGY: bool>(tissue: &Tissue, lanes: &Lanes, displacements: &[[f32; 4]], sums: &mut NodeSums) {
-    sums.force_n.fill(Vec3A::ZERO);
-    for (stiffness, info) in sums.stiffness_n_per_cm.iter_mut().zip(&tissue.node_static) {
-        *stiffness = info.static_stiffness_n_per_cm;
+    for (sum, info) in sums.force_and_stiffness.iter_mut().zip(&tissue.node_static) {
+        *sum = Vec4::new(0.0, 0.0, 0.0, info.static_stiffness_n_per_cm);
     }
+    // End b takes the force with the opposite sign and the stiffness with the same.
+    let end_b = Vec4::new(-1.0, -1.0, -1.0, 1.0);
     sums.energy_n_cm.fill(0.0);
     for g in &lanes.springs {
         let forces = spring_force(displacements, g);
         for l in 0..g.used {
             let (a, b) = (g.a[l] as usize, g.b[l] as usize);
-            sums.force_n[a] += forces.force_n[l];
-            sums.force_n[b] -= forces.force_n[l];
-            sums.stiffness_n_per_cm[a] += forces.tangent_stiffness_n_per_cm[l];
-            sums.stiffness_n_per_cm[b] += forces.tangent_stiffness_n_per_cm[l];
+            sums.force_and_stiffness[a] += forces.force_and_stiffness[l];
+            sums.force_and_stiffness[b] += end_b * forces.force_and_stiffness[l];
             if WITH_ENERGY {
                 sums.energy_n_cm[a] += 0.5 * forces.energy_n_cm[l];
                 sums.energy_n_cm[b] += 0.5 * forces.energy_n_cm[l];
@@ -438,7 +434,7 @@ fn phase_one<const WITH_ENERGY: bool>(tissue: &Tissue, lanes: &Lanes, displaceme
         let energy = energy.to_array();
         for l in 0..g.used {
             for (&node, force) in g.nodes[l].iter().zip(forces[l]) {
-                sums.force_n[node as usize] += force;
+                sums.force_and_stiffness[node as usize] += Vec4::from((force, 0.0));
                 if WITH_ENERGY {
                     sums.energy_n_cm[node as usize] += energy[l] / 6.0;
                 }
