@@ -13,7 +13,7 @@
 use crate::gpu::SettleUniforms;
 use crate::layered::{Element, NodeStatic, Spring, Tissue};
 use crate::{Control, StepReport};
-use glam::{Mat4, Vec3, Vec3A, Vec4};
+use glam::{Mat4, Vec3, Vec4};
 
 const LAYER_FASCIA: u32 = 1;
 const LAYER_SKULL: u32 = 2;
@@ -63,6 +63,8 @@ const LANES: usize = 4;
 pub struct Lanes {
     springs: Vec<SpringGroup>,
     elements: Vec<ElementGroup>,
+    /// Every node's rest position, w = 0 (cm).
+    rest_positions_cm: Vec<Vec4>,
 }
 
 #[derive(Clone, Debug)]
@@ -133,7 +135,8 @@ impl Lanes {
                 }
             })
             .collect();
-        Self { springs, elements }
+        let rest_positions_cm = tissue.node_static.iter().map(|n| Vec3::from(n.rest_position_cm).extend(0.0)).collect();
+        Self { springs, elements, rest_positions_cm }
     }
 }
 
@@ -241,9 +244,10 @@ impl Lanes3 {
     }
 
     /// The vector of each lane.
-    fn columns(self) -> [Vec3A; LANES] {
+    /// The vector of each lane, w = 0.
+    fn columns(self) -> [Vec4; LANES] {
         let columns = Mat4::from_cols(self.x, self.y, self.z, Vec4::ZERO).transpose();
-        [columns.x_axis, columns.y_axis, columns.z_axis, columns.w_axis].map(Vec3A::from_vec4)
+        [columns.x_axis, columns.y_axis, columns.z_axis, columns.w_axis]
     }
 
     fn scale(self, s: Vec4) -> Self {
@@ -287,7 +291,7 @@ impl std::ops::Sub for Lanes3 {
 /// Corners are taken relative to corner 0 to keep f32 precision.
 pub(crate) fn prism_volume(corners: [Vec3; 6]) -> (f32, [Vec3; 6]) {
     let (volume, gradient) = prism_volumes(corners.map(Lanes3::splat));
-    (volume.x, gradient.map(|g| Vec3::from(g.columns()[0])))
+    (volume.x, gradient.map(|g| g.columns()[0].truncate()))
 }
 
 /// [`prism_volume`] of one prism per lane.
@@ -313,28 +317,22 @@ fn prism_volumes(c: [Lanes3; 6]) -> (Vec4, [Lanes3; 6]) {
     (d.dot(s) / thirty_six, gradient)
 }
 
-/// Each lane's element's volume-preservation force on each corner (N) and its energy (N·cm).
+/// Per corner, each lane's element's volume-preservation force on it (N, w = 0); and each
+/// lane's energy (N·cm).
 fn element_force(
-    node_static: &[NodeStatic],
+    rest_positions_cm: &[Vec4],
     displacements: &[[f32; 4]],
     g: &ElementGroup,
-) -> ([[Vec3A; 6]; LANES], Vec4) {
-    // A corner's position: rest position plus displacement (the rest position's w is the
-    // node's mass, and the displacement's w is 0; only x, y and z are used).
-    let position = |node: u32| {
-        let i = node as usize;
-        let r = node_static[i].rest_position_cm;
-        Vec4::new(r[0], r[1], r[2], 0.0) + Vec4::from(displacements[i])
-    };
+) -> ([[Vec4; LANES]; 6], Vec4) {
+    let position = |node: u32| rest_positions_cm[node as usize] + Vec4::from(displacements[node as usize]);
     let corners: [Lanes3; 6] =
         std::array::from_fn(|k| Lanes3::from_columns(std::array::from_fn(|l| position(g.nodes[l][k]))));
     let (volume, gradient) = prism_volumes(corners);
     let rest = g.rest_volume_cm3.abs();
     let excess = volume - g.rest_volume_cm3;
     let pressure = g.stiffness_n_per_cm2 * excess / rest;
-    let forces = gradient.map(|gradient| gradient.scale(-pressure).columns());
     (
-        std::array::from_fn(|l| forces.map(|corner| corner[l])),
+        gradient.map(|gradient| gradient.scale(-pressure).columns()),
         Vec4::splat(0.5) * g.stiffness_n_per_cm2 * excess * excess / rest,
     )
 }
@@ -430,11 +428,11 @@ fn phase_one<const WITH_ENERGY: bool>(tissue: &Tissue, lanes: &Lanes, displaceme
         }
     }
     for g in &lanes.elements {
-        let (forces, energy) = element_force(&tissue.node_static, displacements, g);
+        let (forces, energy) = element_force(&lanes.rest_positions_cm, displacements, g);
         let energy = energy.to_array();
         for l in 0..g.used {
-            for (&node, force) in g.nodes[l].iter().zip(forces[l]) {
-                sums.force_and_stiffness[node as usize] += Vec4::from((force, 0.0));
+            for (&node, corner) in g.nodes[l].iter().zip(&forces) {
+                sums.force_and_stiffness[node as usize] += corner[l];
                 if WITH_ENERGY {
                     sums.energy_n_cm[node as usize] += energy[l] / 6.0;
                 }
