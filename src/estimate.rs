@@ -4,7 +4,7 @@
 //! little), take every point's displacement from the neutral frame, normalise it in the §3-5
 //! axes of the neutral frame, run the three region networks, refine their estimate against
 //! the measured displacements (see [`crate::refine`]), settle the tissue for the resulting
-//! muscle vector (warm-started from the last frame of the batch before), project the
+//! muscle vector (warm-started from the last frame of the batch before, carried by the jaw), project the
 //! regenerated skin through the model camera and the neutral fit, put the head motion back,
 //! and measure the distance to what was seen at the feature points.
 
@@ -325,7 +325,8 @@ impl<'a> Sequence<'a> {
     /// Estimates consecutive frames, in order. Their tissue settles run as one batch, so a
     /// batch of B frames keeps B threads busy. Each frame's vector is refined (see
     /// [`crate::refine`]) from the state the batch starts at (the last frame of the batch
-    /// before) and settled from there; each settle then corrects the refinement's response.
+    /// before) and settled from there, moved where the frame's jaw carries the skin
+    /// ([`Face::carried_state`]); each settle then corrects the refinement's response.
     /// Results therefore depend a little on how frames are batched: a batch's later frames
     /// are refined from further away.
     pub fn frames(&mut self, inputs: &[FrameInput]) -> Result<Vec<FrameResult>, EstimateError> {
@@ -341,10 +342,13 @@ impl<'a> Sequence<'a> {
         let pose_shape_cm = self.pose_shape_cm(&anchor.state);
         let prepared: Vec<Prepared> = inputs.iter().map(|input| self.prepare(input, &anchor, &pose_shape_cm)).collect();
         let drives: Vec<Drive> = prepared.iter().map(|p| self.face.drive(&p.muscles)).collect();
-        // The first batch has no settled state to start from: each frame starts where its
-        // jaw carries the skin.
+        // Each frame starts where its jaw carries the skin: from the last settled state, or in
+        // the first batch from rest.
         let mut states: Vec<TissueState> = match &previous {
-            Some(previous) => vec![previous.state.clone(); inputs.len()],
+            Some(previous) => {
+                let from = self.face.drive(&previous.muscles);
+                drives.iter().map(|d| self.face.carried_state(&previous.state, &from, d)).collect()
+            }
             None => drives.iter().map(|d| self.face.start_state(d)).collect(),
         };
         let reports = match self.solver.settle_batch(&mut states, &drives) {

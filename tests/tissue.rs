@@ -160,6 +160,25 @@ fn a_warm_start_as_the_jaw_opens_further_settles_to_the_face_a_cold_start_reache
 }
 
 #[test]
+fn a_warm_start_carried_by_the_jaw_reaches_the_same_face_in_fewer_steps() {
+    let face = muscle_face::default_face().unwrap();
+    let mut solver = cpu(&face.tissue);
+    let nearly_closed = face::MuscleVector { jaw: 0.1, ..face::MuscleVector::neutral(&face.layout) };
+    let (before, after) = (nearly_closed.clone(), face::MuscleVector { jaw: 0.4, ..nearly_closed });
+    let (from, to) = (face.drive(&before), face.drive(&after));
+    let mut settled = face.start_state(&from);
+    solver.settle(&mut settled, &from).expect("the closed jaw settles");
+    let mut carried = face.carried_state(&settled, &from, &to);
+    let carried_steps = solver.settle(&mut carried, &to).expect("settles from the carried state").steps;
+    let mut left = settled.clone();
+    let left_steps = solver.settle(&mut left, &to).expect("settles from the state left where it was").steps;
+    let mut cold = face.start_state(&to);
+    solver.settle(&mut cold, &to).expect("settles from rest");
+    assert!(max_relative_difference(&carried, &cold) < 1e-3, "{}", max_relative_difference(&carried, &cold));
+    assert!(carried_steps < left_steps, "carried {carried_steps} steps, left {left_steps}");
+}
+
+#[test]
 fn a_strong_inward_push_does_not_take_fascia_nodes_through_the_skull() {
     let tissue = face();
     let mut drive = Drive::at_rest(&tissue);

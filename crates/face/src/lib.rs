@@ -149,6 +149,21 @@ impl Face {
         TissueState { positions_cm: drive.rest_target_cm.clone(), steps_cm: vec![[0.0; 3]; self.tissue.node_count()] }
     }
 
+    /// The state to settle `to` from, warm-started at `settled` (a state settled under
+    /// `from`): every node moved by how far `to` moves its rest target, so the skin goes where
+    /// the jaw carries it, as [`Face::start_state`] does from rest. Muscles alone leave the
+    /// rest targets, and so the state, where they are.
+    pub fn carried_state(&self, settled: &TissueState, from: &Drive, to: &Drive) -> TissueState {
+        let positions_cm = settled
+            .positions_cm
+            .iter()
+            .zip(&from.rest_target_cm)
+            .zip(&to.rest_target_cm)
+            .map(|((&p, &a), &b)| (Vec3::from(p) + (Vec3::from(b) - Vec3::from(a))).to_array())
+            .collect();
+        TissueState { positions_cm, steps_cm: settled.steps_cm.clone() }
+    }
+
     /// Settles each muscle vector from its [start state](Face::start_state), all in one
     /// batch, and returns the states.
     pub fn settle_from_rest(
