@@ -458,10 +458,16 @@ impl Solver {
                 controls[b].iterations = if done[b] || first { 0 } else { interval.min(limit - steps[b]) };
             }
             let reports = match &mut self.engine {
+                // A finished simulation's report is not read: the twin skips it (the kernel's
+                // workgroup reports it anyway, within the same dispatch).
                 Engine::Cpu(lanes) => buffers
                     .par_iter_mut()
                     .zip(controls.par_iter_mut())
-                    .map(|(buffer, control)| cpu::settle::settle(&tissue, lanes, &uniforms, buffer, control))
+                    .zip(done.par_iter())
+                    .map(|((buffer, control), &done)| match done {
+                        true => StepReport::default(),
+                        false => cpu::settle::settle(&tissue, lanes, &uniforms, buffer, control),
+                    })
                     .collect::<Vec<_>>(),
                 Engine::Gpu(gpu) => {
                     let reports = gpu.run_chunk(&controls)?;
