@@ -4,9 +4,9 @@
 //! little), take every point's displacement from the neutral frame, normalise it in the §3-5
 //! axes of the neutral frame, run the three region networks, refine their estimate against
 //! the measured displacements (see [`crate::refine`]), settle the tissue for the resulting
-//! muscle vector (warm-started from the last frame of the batch before, carried by the jaw), project the
-//! regenerated skin through the model camera and the neutral fit, put the head motion back,
-//! and measure the distance to what was seen at the feature points.
+//! muscle vector (warm-started from the last frame of the batch before, carried by the jaw),
+//! project the regenerated skin through the model camera and the neutral fit, put the head
+//! motion back, and measure the distance to what was seen at the feature points.
 
 use crate::fitting::{Affine2, AffineCamera, HeadMotion, STABLE_VERTICES, fit_similarity};
 use crate::networks::{Estimator, FaceAxes};

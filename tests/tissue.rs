@@ -26,6 +26,17 @@ fn displacement_cm(tissue: &Tissue, state: &TissueState, node: usize) -> [f32; 3
     [p[0] - q[0], p[1] - q[1], p[2] - q[2]]
 }
 
+/// The largest node displacement in `reference`, and the largest distance between a node's
+/// displacements in `reference` and `other` (cm).
+fn displacements_apart_cm(tissue: &Tissue, reference: &TissueState, other: &TissueState) -> (f32, f32) {
+    let displacement = |state: &TissueState, i: usize| glam::Vec3::from(displacement_cm(tissue, state, i));
+    let largest = (0..tissue.node_count()).map(|i| displacement(reference, i).length()).fold(0.0, f32::max);
+    let worst = (0..tissue.node_count())
+        .map(|i| displacement(reference, i).distance(displacement(other, i)))
+        .fold(0.0, f32::max);
+    (largest, worst)
+}
+
 fn max_relative_difference(a: &TissueState, b: &TissueState) -> f32 {
     a.positions_cm
         .iter()
@@ -273,15 +284,7 @@ fn gpu_and_cpu_backends_settle_to_the_same_positions() {
         let relative = max_relative_difference(&on_gpu[k], &on_cpu[k]);
         assert!(relative <= 1e-4, "simulation {k}: relative difference {relative:e}");
         // Displacements, not only positions, agree: within 1 % of the largest one.
-        let largest = (0..tissue.node_count())
-            .map(|i| glam::Vec3::from(displacement_cm(&tissue, &on_cpu[k], i)).length())
-            .fold(0.0, f32::max);
-        let worst = (0..tissue.node_count())
-            .map(|i| {
-                glam::Vec3::from(displacement_cm(&tissue, &on_cpu[k], i))
-                    .distance(glam::Vec3::from(displacement_cm(&tissue, &on_gpu[k], i)))
-            })
-            .fold(0.0, f32::max);
+        let (largest, worst) = displacements_apart_cm(&tissue, &on_cpu[k], &on_gpu[k]);
         assert!(worst <= 0.01 * largest, "simulation {k}: displacements differ by {worst} cm of {largest} cm");
         let steps_apart = cpu_reports[k].steps.abs_diff(gpu_reports[k].steps);
         assert!(
@@ -339,15 +342,7 @@ fn the_cpu_twin_agrees_with_the_kernel_when_the_springs_or_prisms_do_not_fill_it
         let mut on_gpu = on_cpu.clone();
         cpu(&tissue).settle(&mut on_cpu, &drive).expect("cpu settles");
         Solver::new(tissue.clone(), gpu::Backend::Gpu(context)).settle(&mut on_gpu, &drive).expect("gpu settles");
-        let largest = (0..tissue.node_count())
-            .map(|i| glam::Vec3::from(displacement_cm(&tissue, &on_cpu, i)).length())
-            .fold(0.0, f32::max);
-        let worst = (0..tissue.node_count())
-            .map(|i| {
-                glam::Vec3::from(displacement_cm(&tissue, &on_cpu, i))
-                    .distance(glam::Vec3::from(displacement_cm(&tissue, &on_gpu, i)))
-            })
-            .fold(0.0, f32::max);
+        let (largest, worst) = displacements_apart_cm(&tissue, &on_cpu, &on_gpu);
         assert!(largest > 0.01, "the pull moves the patch: {largest} cm");
         assert!(worst <= 0.01 * largest, "displacements differ by {worst} cm of {largest} cm");
     }

@@ -80,8 +80,8 @@ struct ElementGroup {
 struct SpringGroup {
     a: [u32; LANES],
     b: [u32; LANES],
-    /// Rest vector components, x, y and z (cm).
-    rest_vector_cm: [Vec4; 3],
+    /// Rest vector, position of b minus position of a (cm).
+    rest_vector_cm: Lanes3,
     rest_length_cm: Vec4,
     law: SpringLaw,
     /// Lanes that hold a spring of the tissue.
@@ -110,7 +110,11 @@ impl Lanes {
                 SpringGroup {
                     a: std::array::from_fn(|l| lane(l).a),
                     b: std::array::from_fn(|l| lane(l).b),
-                    rest_vector_cm: std::array::from_fn(|c| lanes(&|s| s.rest_vector_cm[c])),
+                    rest_vector_cm: Lanes3 {
+                        x: lanes(&|s| s.rest_vector_cm[0]),
+                        y: lanes(&|s| s.rest_vector_cm[1]),
+                        z: lanes(&|s| s.rest_vector_cm[2]),
+                    },
                     rest_length_cm: lanes(&|s| s.rest_length_cm),
                     law: SpringLaw {
                         stiffness_n_per_cm: lanes(&|s| s.stiffness_n_per_cm),
@@ -203,20 +207,18 @@ struct GroupForces {
 }
 
 fn spring_force(displacements: &[[f32; 4]], g: &SpringGroup) -> GroupForces {
-    // Per spring (a column) b's displacement minus a's, turned into one lane vector per axis.
+    // Per spring (a column) b's displacement minus a's.
     let columns: [Vec4; LANES] = std::array::from_fn(|l| {
         Vec4::from(displacements[g.b[l] as usize]) - Vec4::from(displacements[g.a[l] as usize])
     });
-    let axes = Mat4::from_cols(columns[0], columns[1], columns[2], columns[3]).transpose();
-    let d = [g.rest_vector_cm[0] + axes.x_axis, g.rest_vector_cm[1] + axes.y_axis, g.rest_vector_cm[2] + axes.z_axis];
-    let length_cm = Vec4::from_array((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).to_array().map(f32::sqrt));
+    let d = g.rest_vector_cm + Lanes3::from_columns(columns);
+    let length_cm = Vec4::from_array(d.dot(d).to_array().map(f32::sqrt));
     let delta_cm = length_cm - g.rest_length_cm;
     let scale =
         Vec4::select(length_cm.cmpgt(Vec4::splat(1e-12)), spring_tension(&g.law, delta_cm) / length_cm, Vec4::ZERO);
     let tangent = spring_tangent_stiffness(&g.law, delta_cm);
-    let forces = Mat4::from_cols(scale * d[0], scale * d[1], scale * d[2], tangent).transpose();
     GroupForces {
-        force_and_stiffness: [forces.x_axis, forces.y_axis, forces.z_axis, forces.w_axis],
+        force_and_stiffness: d.scale(scale).columns(tangent),
         energy_n_cm: spring_energy(&g.law, delta_cm).to_array(),
     }
 }
@@ -243,10 +245,9 @@ impl Lanes3 {
         Self { x: Vec4::splat(v.x), y: Vec4::splat(v.y), z: Vec4::splat(v.z) }
     }
 
-    /// The vector of each lane.
-    /// The vector of each lane, w = 0.
-    fn columns(self) -> [Vec4; LANES] {
-        let columns = Mat4::from_cols(self.x, self.y, self.z, Vec4::ZERO).transpose();
+    /// The vector of each lane, with lane l of `w` as its w.
+    fn columns(self, w: Vec4) -> [Vec4; LANES] {
+        let columns = Mat4::from_cols(self.x, self.y, self.z, w).transpose();
         [columns.x_axis, columns.y_axis, columns.z_axis, columns.w_axis]
     }
 
@@ -291,7 +292,7 @@ impl std::ops::Sub for Lanes3 {
 /// Corners are taken relative to corner 0 to keep f32 precision.
 pub(crate) fn prism_volume(corners: [Vec3; 6]) -> (f32, [Vec3; 6]) {
     let (volume, gradient) = prism_volumes(corners.map(Lanes3::splat));
-    (volume.x, gradient.map(|g| g.columns()[0].truncate()))
+    (volume.x, gradient.map(|g| g.columns(Vec4::ZERO)[0].truncate()))
 }
 
 /// [`prism_volume`] of one prism per lane.
@@ -332,7 +333,7 @@ fn element_force(
     let excess = volume - g.rest_volume_cm3;
     let pressure = g.stiffness_n_per_cm2 * excess / rest;
     (
-        gradient.map(|gradient| gradient.scale(-pressure).columns()),
+        gradient.map(|gradient| gradient.scale(-pressure).columns(Vec4::ZERO)),
         Vec4::splat(0.5) * g.stiffness_n_per_cm2 * excess * excess / rest,
     )
 }
