@@ -269,6 +269,24 @@ fn results_are_deterministic_from_run_to_run() {
 }
 
 #[test]
+fn how_often_the_solver_reports_does_not_change_the_states_it_steps_through() {
+    let tissue = face();
+    let drive = smile_pull(&tissue, 0.05);
+    let run = |check_interval_steps: u32| {
+        let mut checked = (*tissue).clone();
+        checked.params.check_interval_steps = check_interval_steps;
+        let mut states = vec![TissueState::at_rest(&tissue)];
+        let reports =
+            cpu(&Arc::new(checked)).advance(&mut states, std::slice::from_ref(&drive), 60).expect("integrates");
+        (states.remove(0), reports[0].energy_history_n_cm.len())
+    };
+    let (reported_often, reports_often) = run(6);
+    let (reported_once, reports_once) = run(60);
+    assert_eq!((reports_often, reports_once), (11, 2), "a report on the start and after every chunk");
+    assert_eq!(reported_often, reported_once);
+}
+
+#[test]
 fn gpu_and_cpu_backends_settle_to_the_same_positions() {
     let Some(context) = gpu::GpuContext::for_tests() else {
         return;

@@ -4,11 +4,13 @@
 //! - springs and elements are computed four at a time, one per SIMD lane ([`Lanes`]), each
 //!   lane with the kernel's operations in the kernel's order;
 //! - phase one sums each spring's and element's result into its nodes as it goes
-//!   ([`NodeSums`]) where the kernel's phase two gathers them, in the same order.
+//!   ([`NodeSums`]) where the kernel's phase two gathers them, in the same order;
+//! - a chunk's first step takes the sums its last report computed on the same state
+//!   ([`NodeSums::reported_half`]) where the kernel computes them again.
 //!
 //! One simulation runs on the calling thread: the batch is spread over threads a simulation
 //! at a time, as the kernel spreads it over workgroups (a lone simulation's step, about
-//! 0.09 ms, is too short to share between threads).
+//! 0.07 ms, is too short to share between threads).
 
 use crate::gpu::SettleUniforms;
 use crate::layered::{Element, NodeStatic, Spring, Tissue};
@@ -45,12 +47,19 @@ pub struct NodeSums {
     pub force_and_stiffness: Vec<Vec4>,
     /// Share of the springs' and elements' energy (N·cm); summed only for the report.
     pub energy_n_cm: Vec<f32>,
+    /// The displacement half a report computed these sums on, while no step has moved it: the
+    /// next chunk's first step takes them as they are rather than computing them again.
+    pub reported_half: Option<u32>,
 }
 
 impl NodeSums {
     /// Sums for `node_count` nodes.
     pub fn new(node_count: usize) -> Self {
-        Self { force_and_stiffness: vec![Vec4::ZERO; node_count], energy_n_cm: vec![0.0; node_count] }
+        Self {
+            force_and_stiffness: vec![Vec4::ZERO; node_count],
+            energy_n_cm: vec![0.0; node_count],
+            reported_half: None,
+        }
     }
 }
 
@@ -319,7 +328,9 @@ fn prism_volumes(c: [Lanes3; 6]) -> (Vec4, [Lanes3; 6]) {
 }
 
 /// Per corner, each lane's element's volume-preservation force on it (N, w = 0); and each
-/// lane's energy (N·cm).
+/// lane's energy (N·cm). Inlined, like [`node_force`], into the step's loops: as calls they
+/// cost about a sixth of the step.
+#[inline(always)]
 fn element_force(
     rest_positions_cm: &[Vec4],
     displacements: &[[f32; 4]],
@@ -351,6 +362,7 @@ struct NodeForce {
     energy: f32,
 }
 
+#[inline(always)]
 fn node_force(view: &View, displacements: &[[f32; 4]], i: usize, with_energy: bool) -> NodeForce {
     let info = &view.node_static[i];
     let load_base = i * 3;
@@ -462,13 +474,17 @@ pub fn settle(
     for it in 0..control.iterations {
         let src_index = (control.parity + it) % 2;
         let (src, dst) = if src_index == 0 { (&*half0, &mut *half1) } else { (&*half1, &mut *half0) };
-        phase_one::<false>(tissue, lanes, src, sums);
+        if sums.reported_half != Some(src_index) {
+            phase_one::<false>(tissue, lanes, src, sums);
+        }
+        sums.reported_half = None;
         let view = View { uniforms, node_static: &tissue.node_static, loads, sums };
         nodes_into(&view, src, dst, steps_cm);
     }
     let half = (control.parity + control.iterations) % 2;
     let displacements = if half == 0 { &*half0 } else { &*half1 };
     phase_one::<true>(tissue, lanes, displacements, sums);
+    sums.reported_half = Some(half);
     let view = View { uniforms, node_static: &tissue.node_static, loads, sums };
 
     let mut report = StepReport { max_residual_n: 0.0, energy_n_cm: 0.0, max_step_cm: 0.0, non_finite: 0 };
