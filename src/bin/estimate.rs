@@ -19,6 +19,7 @@ use clap::Parser;
 use muscle_face::estimate::{FrameInput, Model, OneEuroParams, Sequence};
 use muscle_face::tracks::{FramePoints, TracksReader, read_openface};
 use muscle_face::{frames, tracks};
+use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -87,6 +88,15 @@ fn main() {
         eprintln!("error: {error:#}");
         std::process::exit(1);
     }
+}
+
+/// One frame's output, made before it is written: its CSV rows, and its regenerated and
+/// side-by-side frames as PNG files when images came in.
+struct FrameOutput {
+    muscles_row: String,
+    tracked_rows: String,
+    regenerated_rows: String,
+    images: Option<(Vec<u8>, Vec<u8>)>,
 }
 
 /// Where a run's files go until it succeeds.
@@ -356,34 +366,53 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
                     .collect();
                 sequence.frames(&inputs).with_context(|| input_name.clone())?
             };
-            for ((frame, input_image), result) in batch.drain(..).zip(results) {
-                muscles_csv.write_all(tracks::muscle_csv_row(frame.frame, &result.muscles).as_bytes())?;
-                let tracked = frame.points_px.iter().map(|(&v, &p)| (v, Some(p)));
-                tracked_csv.write_all(tracks::tracks_csv_rows(frame.frame, tracked).as_bytes())?;
-                let regenerated = (0u32..).zip(result.regenerated_px.iter().map(|p| p.map(|p| p.to_array())));
-                regenerated_csv.write_all(tracks::tracks_csv_rows(frame.frame, regenerated).as_bytes())?;
-                if let (Some(texture), Some(input)) = (&neutral_image, &input_image) {
-                    // Painted over the input frame, so what the regenerated face does not cover is
-                    // the scene as it is now rather than the neutral face.
-                    let mut canvas = input.clone();
-                    frames::paint_face(
-                        &mut canvas,
-                        texture,
-                        &face.tissue.surface.triangles,
-                        &depth,
-                        &texture_px,
-                        &result.regenerated_px,
-                    );
-                    let mut side = image::RgbImage::new(2 * input.width(), input.height());
-                    image::imageops::replace(&mut side, input, 0, 0);
-                    image::imageops::replace(&mut side, &canvas, input.width() as i64, 0);
+            // Each frame's rows and images are made in parallel, then written in order.
+            let outputs = batch
+                .par_drain(..)
+                .zip(results.par_iter())
+                .map(|((frame, input_image), result)| -> Result<FrameOutput> {
+                    let tracked = frame.points_px.iter().map(|(&v, &p)| (v, Some(p)));
+                    let regenerated = (0u32..).zip(result.regenerated_px.iter().map(|p| p.map(|p| p.to_array())));
+                    let images = match (&neutral_image, &input_image) {
+                        (Some(texture), Some(input)) => {
+                            // Painted over the input frame, so what the regenerated face does not
+                            // cover is the scene as it is now rather than the neutral face.
+                            let mut canvas = input.clone();
+                            frames::paint_face(
+                                &mut canvas,
+                                texture,
+                                &face.tissue.surface.triangles,
+                                &depth,
+                                &texture_px,
+                                &result.regenerated_px,
+                            );
+                            let mut side = image::RgbImage::new(2 * input.width(), input.height());
+                            image::imageops::replace(&mut side, input, 0, 0);
+                            image::imageops::replace(&mut side, &canvas, input.width() as i64, 0);
+                            Some((frames::png_bytes(&canvas)?, frames::png_bytes(&side)?))
+                        }
+                        _ => None,
+                    };
+                    Ok(FrameOutput {
+                        muscles_row: tracks::muscle_csv_row(frame.frame, &result.muscles),
+                        tracked_rows: tracks::tracks_csv_rows(frame.frame, tracked),
+                        regenerated_rows: tracks::tracks_csv_rows(frame.frame, regenerated),
+                        images,
+                    })
+                })
+                .collect::<Result<Vec<_>>>()?;
+            for (output, result) in outputs.into_iter().zip(&results) {
+                muscles_csv.write_all(output.muscles_row.as_bytes())?;
+                tracked_csv.write_all(output.tracked_rows.as_bytes())?;
+                regenerated_csv.write_all(output.regenerated_rows.as_bytes())?;
+                if let Some((regenerated_png, side_by_side_png)) = output.images {
                     std::fs::write(
-                        staging.path(&format!("frames/regenerated_{:04}.png", frame.frame)),
-                        frames::png_bytes(&canvas)?,
+                        staging.path(&format!("frames/regenerated_{:04}.png", result.frame)),
+                        regenerated_png,
                     )?;
                     std::fs::write(
-                        staging.path(&format!("frames/side_by_side_{:04}.png", frame.frame)),
-                        frames::png_bytes(&side)?,
+                        staging.path(&format!("frames/side_by_side_{:04}.png", result.frame)),
+                        side_by_side_png,
                     )?;
                 }
                 rows.push((result.frame, result.feature_error_px, result.feature_points_seen, result.solver_steps));
