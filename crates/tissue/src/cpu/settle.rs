@@ -1,6 +1,6 @@
 //! CPU twin of `shaders/settle.wgsl`: the same functions, applied to one simulation of the
 //! batch (the kernel's workgroup). Read the two side by side; the kernel's comments explain
-//! the method. Two things differ in form, not in result:
+//! the method. Three things differ in form, not in result:
 //! - springs and elements are computed four at a time, one per SIMD lane ([`Lanes`]), each
 //!   lane with the kernel's operations in the kernel's order;
 //! - phase one sums each spring's and element's result into its nodes as it goes
@@ -427,7 +427,9 @@ fn phase_one<const WITH_ENERGY: bool>(tissue: &Tissue, lanes: &Lanes, displaceme
     }
     // End b takes the force with the opposite sign and the stiffness with the same.
     let end_b = Vec4::new(-1.0, -1.0, -1.0, 1.0);
-    sums.energy_n_cm.fill(0.0);
+    if WITH_ENERGY {
+        sums.energy_n_cm.fill(0.0);
+    }
     for g in &lanes.springs {
         let forces = spring_force(displacements, g);
         for l in 0..g.used {
