@@ -9,9 +9,8 @@
 //! motion back, and measure the distance to what was seen at the feature points.
 
 use crate::fitting::{Affine2, AffineCamera, HeadMotion, STABLE_VERTICES, fit_similarity};
-use crate::networks::{Estimator, FaceAxes};
-use crate::normalise::AxesError;
-use crate::patterns;
+use crate::networks::Estimator;
+use crate::normalise::{AxesError, FaceAxes};
 use crate::refine::Refinement;
 use face::{Face, FeaturePoints, LinearResponse, MuscleVector};
 use glam::{Vec2, Vec3};
@@ -268,7 +267,7 @@ impl<'a> Sequence<'a> {
                 example: uncovered[0],
             });
         }
-        let model_neutral_px = patterns::neutral_projection(face, camera);
+        let model_neutral_px = crate::fitting::rest_face_px(face, camera);
         let (from, to): (Vec<Vec2>, Vec<Vec2>) = neutral_px
             .iter()
             .filter_map(|(&v, &p)| Some((model_neutral_px.get(v as usize).copied().flatten()?, p)))
@@ -295,7 +294,7 @@ impl<'a> Sequence<'a> {
         let neutral_vec: Vec<Option<Vec2>> = (0..face.tissue.surface_count() as u32)
             .map(|v| neutral_px.get(&v).copied().or_else(|| Some(model_to_image.apply(model_neutral_px[v as usize]?))))
             .collect();
-        let axes = patterns::face_axes(features, &neutral_vec)
+        let axes = FaceAxes::measure(features, &neutral_vec)
             .map_err(|source| EstimateError::Axes { frame: neutral_frame, source })?;
         let neutral_pose = fit_head_pose(&face.tissue.rest_positions_cm, &neutral_px, None)
             .ok_or(EstimateError::Degenerate { frame: neutral_frame })?;

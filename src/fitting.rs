@@ -8,7 +8,15 @@
 //! cannot pull the pose. Being 3D, it moves points nearer the camera further when the head
 //! turns, which a 2D map between images cannot.
 
+use face::Face;
 use glam::{DMat3, DVec3, Mat2, Vec2, Vec3};
+use render::Camera;
+
+/// Every vertex of the model's rest face projected through the model camera (px; `None`
+/// behind the camera): the model side of the neutral fit.
+pub fn rest_face_px(face: &Face, camera: &Camera) -> Vec<Option<Vec2>> {
+    face.tissue.surface.positions_cm.iter().map(|&p| camera.project(p).map(Vec2::from)).collect()
+}
 
 /// x ↦ A x + t.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -195,19 +195,6 @@ fn sample(image: &image::RgbImage, at: Vec2) -> image::Rgb<u8> {
     image::Rgb(out)
 }
 
-/// Encodes a PNG quickly (frames are many; size matters less than time).
-pub fn png_bytes(image: &image::RgbImage) -> Result<Vec<u8>> {
-    use image::ImageEncoder;
-    let mut bytes = Vec::new();
-    image::codecs::png::PngEncoder::new_with_quality(
-        &mut bytes,
-        image::codecs::png::CompressionType::Fast,
-        image::codecs::png::FilterType::Sub,
-    )
-    .write_image(image.as_raw(), image.width(), image.height(), image::ExtendedColorType::Rgb8)?;
-    Ok(bytes)
-}
-
 /// The frame size the marker detector's and tracker's defaults suit (px); frames of other
 /// sizes scale them (see [`markers::TrackerParams::scaled`]).
 pub const MARKER_REFERENCE_SIZE_PX: [u32; 2] = [640, 480];
@@ -232,7 +219,7 @@ pub struct MarkerTracking {
 impl MarkerTracking {
     /// Ready for the neutral frame of `face` seen through the model camera.
     pub fn new(face: &face::Face, features: &face::FeaturePoints, camera: &render::Camera) -> Self {
-        let model_px = crate::patterns::neutral_projection(face, camera);
+        let model_px = crate::fitting::rest_face_px(face, camera);
         let model_feature_px =
             features.points.iter().filter_map(|p| Some((p.vertex, model_px[p.vertex as usize]?))).collect();
         Self { tracking: None, model_feature_px, neutral_px: Vec::new(), frame_scale: 1.0, reacquisitions: 0 }

@@ -2,7 +2,7 @@
 //! feed each one, which muscles it outputs, and how their outputs assemble into one muscle
 //! vector.
 
-use crate::normalise::RegionAxes;
+use crate::normalise::FaceAxes;
 use face::{Face, FeaturePoints, MuscleVector, Region};
 use glam::Vec2;
 use mlp::Network;
@@ -75,25 +75,6 @@ impl RegionNetwork {
             outputs_jaw: region == Region::Mouth,
             network,
         })
-    }
-}
-
-/// The region axes of one neutral frame.
-#[derive(Clone, Copy, Debug)]
-pub struct FaceAxes {
-    /// Forehead axes (both forehead regions).
-    pub forehead: RegionAxes,
-    /// Mouth axes.
-    pub mouth: RegionAxes,
-}
-
-impl FaceAxes {
-    /// The axes for `region`.
-    pub fn of(&self, region: Region) -> &RegionAxes {
-        match region {
-            Region::Mouth => &self.mouth,
-            _ => &self.forehead,
-        }
     }
 }
 

@@ -8,7 +8,7 @@
 //! A and B, E the top of the nose; the lengths are |CD| (x, the face's width at the mouth) and
 //! |OE| (y). All measured on the neutral frame, in image pixels (y down).
 
-use face::ReferencePoints;
+use face::{FeaturePoints, ReferencePoints, Region};
 use glam::Vec2;
 
 /// Local axes of one region on the neutral frame.
@@ -93,4 +93,33 @@ fn reference_point(
         region,
         problem: format!("point {name} (vertex {vertex}) is missing on the neutral frame"),
     })
+}
+
+/// The region axes of one neutral frame.
+#[derive(Clone, Copy, Debug)]
+pub struct FaceAxes {
+    /// Forehead axes (both forehead regions).
+    pub forehead: RegionAxes,
+    /// Mouth axes.
+    pub mouth: RegionAxes,
+}
+
+impl FaceAxes {
+    /// The axes of a neutral frame from every vertex's image position (px; `None` where
+    /// unknown); only the reference points are read.
+    pub fn measure(features: &FeaturePoints, neutral_px: &[Option<Vec2>]) -> Result<Self, AxesError> {
+        let at = |v: u32| neutral_px.get(v as usize).copied().flatten();
+        Ok(Self {
+            forehead: RegionAxes::forehead(&features.reference, at)?,
+            mouth: RegionAxes::mouth(&features.reference, at)?,
+        })
+    }
+
+    /// The axes for `region`.
+    pub fn of(&self, region: Region) -> &RegionAxes {
+        match region {
+            Region::Mouth => &self.mouth,
+            _ => &self.forehead,
+        }
+    }
 }

@@ -9,6 +9,10 @@
 //! nothing: not its staging folder, not the parent folders it created. Staging folders of
 //! processes that died without cleaning up (a `kill -9`, a power cut) are removed by the next
 //! run into the same place.
+//!
+//! A single file ([`write_file`]) goes the same way: written beside its final name as
+//! `.NAME.partial-PID`, then renamed over it, so a reader never sees half a file and the
+//! earlier file survives a failure. [`png_bytes`] is the one PNG encoder of every command.
 
 use anyhow::{Context, Result, bail};
 use std::io::Write;
@@ -80,6 +84,57 @@ fn resolved(path: &Path) -> Result<PathBuf> {
     Ok(resolved)
 }
 
+/// The name a file or folder `name` is staged under, beside its final place.
+fn partial_name(name: &str) -> String {
+    format!(".{name}.partial-{}", std::process::id())
+}
+
+/// Writes `bytes` to `path` through a staged file beside it and a rename (see the module
+/// doc); a failure removes the staged file and leaves what was at `path`.
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
+    let folder = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().with_context(|| format!("{} is not a file path", path.display()))?;
+    let temporary = folder.join(partial_name(&name.to_string_lossy()));
+    let written = std::fs::write(&temporary, bytes)
+        .with_context(|| format!("cannot write {}", temporary.display()))
+        .and_then(|()| {
+            std::fs::rename(&temporary, path)
+                .with_context(|| format!("cannot rename {} to {}", temporary.display(), path.display()))
+        });
+    if written.is_err() {
+        std::fs::remove_file(&temporary).ok();
+    }
+    written
+}
+
+/// How hard [`png_bytes`] works at making the file small.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PngEffort {
+    /// Quick: for the many frames a run writes, where time matters more than size.
+    Fast,
+    /// Small: for images that are kept and shipped (samples, charts, renders).
+    Small,
+}
+
+/// Encodes 8-bit pixels (`colour` is `Rgb8` or `Rgba8`, rows from the top, no padding) as PNG.
+pub fn png_bytes(
+    pixels: &[u8],
+    width: u32,
+    height: u32,
+    colour: image::ExtendedColorType,
+    effort: PngEffort,
+) -> Result<Vec<u8>, image::ImageError> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let (compression, filter) = match effort {
+        PngEffort::Fast => (CompressionType::Fast, FilterType::Sub),
+        PngEffort::Small => (CompressionType::Best, FilterType::Adaptive),
+    };
+    let mut bytes = Vec::new();
+    let encoder = PngEncoder::new_with_quality(&mut bytes, compression, filter);
+    image::ImageEncoder::write_image(encoder, pixels, width, height, colour)?;
+    Ok(bytes)
+}
+
 /// Whether `folder` holds an earlier result of the command whose schema is `schema`.
 pub fn is_earlier_result(folder: &Path, schema: &str) -> bool {
     std::fs::read_to_string(folder.join(RESULT_MARKER)).is_ok_and(|text| text.lines().next() == Some(schema))
@@ -146,12 +201,8 @@ impl Staging {
             let Some(up) = missing.parent() else { break };
             missing = up;
         }
-        let staging = Self {
-            temporary: parent.join(format!(".{name}.partial-{}", std::process::id())),
-            final_dir,
-            created_parents,
-            committed: false,
-        };
+        let staging =
+            Self { temporary: parent.join(partial_name(&name)), final_dir, created_parents, committed: false };
         std::fs::create_dir_all(&parent)
             .with_context(|| format!("cannot create the output folder's parent {}", parent.display()))?;
         remove_stale_partials(&parent, &name);

@@ -1,9 +1,9 @@
 //! Training patterns from the simulator (§3-4): muscle vectors → batched tissue solves →
 //! feature-point motion through the camera → normalised network inputs.
 
-use crate::networks::{FaceAxes, RegionNetwork, region_input};
-use crate::normalise::{AxesError, RegionAxes};
-use face::{Face, FeaturePoints, MuscleVector, PresetGroup, Presets, Region};
+use crate::networks::{RegionNetwork, region_input};
+use crate::normalise::FaceAxes;
+use face::{Face, MuscleVector, PresetGroup, Presets, Region};
 use glam::Vec2;
 use render::Camera;
 use tissue::{SolveError, Solver};
@@ -20,16 +20,6 @@ pub struct Action {
     pub strength: f32,
     /// The muscle vector.
     pub muscles: MuscleVector,
-}
-
-/// Which training set to build.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum PatternSet {
-    /// The paper's: each forehead muscle alone and the 6 expressions; the mouth's 13 actions;
-    /// all at 11 steps (132 per forehead side, 143 for the mouth).
-    Paper,
-    /// The paper's plus random mixtures of muscles and of presets at random strengths.
-    Rich,
 }
 
 fn stepped(name: &str, full: &MuscleVector) -> Vec<Action> {
@@ -65,44 +55,25 @@ pub fn paper_actions(face: &Face, presets: &Presets, region: Region) -> Vec<Acti
     actions
 }
 
-/// A small seeded generator (SplitMix64) so pattern sets are reproducible.
-#[derive(Clone, Debug)]
-pub struct Rng(u64);
-
-impl Rng {
-    /// Seeded.
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f32 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
-    }
-}
-
 /// Random muscle vectors over the whole face: each muscle active with probability
 /// `active_fraction` at a uniform contraction, on top of a random blend of two presets at a
 /// random strength; the jaw random. Both sides move independently.
 pub fn random_vectors(face: &Face, presets: &Presets, count: usize, seed: u64) -> Vec<Action> {
-    let mut rng = Rng::new(seed);
+    let mut rng = mlp::SplitMix64::new(seed);
     let all: Vec<_> = presets.presets.iter().collect();
     (0..count)
         .map(|k| {
-            let first = all[(rng.unit() * all.len() as f32) as usize % all.len()];
-            let second = all[(rng.unit() * all.len() as f32) as usize % all.len()];
-            let (a, b) = (rng.unit(), rng.unit() * 0.6);
+            let first = all[(rng.unit_f32() * all.len() as f32) as usize % all.len()];
+            let second = all[(rng.unit_f32() * all.len() as f32) as usize % all.len()];
+            let (a, b) = (rng.unit_f32(), rng.unit_f32() * 0.6);
             let mut muscles = MuscleVector::neutral(&face.layout);
             for (i, c) in muscles.contractions.iter_mut().enumerate() {
                 let blend = a * first.muscles.contractions[i] + b * second.muscles.contractions[i];
-                let extra = if rng.unit() < 0.15 { rng.unit() * 0.6 } else { 0.0 };
+                let extra = if rng.unit_f32() < 0.15 { rng.unit_f32() * 0.6 } else { 0.0 };
                 *c = (blend + extra).clamp(0.0, 1.0);
             }
-            muscles.jaw =
-                (a * first.muscles.jaw + b * second.muscles.jaw + 0.3 * rng.unit() * rng.unit()).clamp(0.0, 1.0);
+            muscles.jaw = (a * first.muscles.jaw + b * second.muscles.jaw + 0.3 * rng.unit_f32() * rng.unit_f32())
+                .clamp(0.0, 1.0);
             Action {
                 name: format!("random_{k}"),
                 strength: muscles.contractions.iter().copied().fold(muscles.jaw, f32::max),
@@ -110,20 +81,6 @@ pub fn random_vectors(face: &Face, presets: &Presets, count: usize, seed: u64) -
             }
         })
         .collect()
-}
-
-/// Every vertex of the rest face projected through the camera (px).
-pub fn neutral_projection(face: &Face, camera: &Camera) -> Vec<Option<Vec2>> {
-    face.tissue.surface.positions_cm.iter().map(|&p| camera.project(p).map(Vec2::from)).collect()
-}
-
-/// The §3-5 axes of a neutral frame.
-pub fn face_axes(features: &FeaturePoints, neutral_px: &[Option<Vec2>]) -> Result<FaceAxes, AxesError> {
-    let at = |v: u32| neutral_px.get(v as usize).copied().flatten();
-    Ok(FaceAxes {
-        forehead: RegionAxes::forehead(&features.reference, at)?,
-        mouth: RegionAxes::mouth(&features.reference, at)?,
-    })
 }
 
 /// Settles every action from rest in one batch and projects its skin through the camera: per

@@ -47,7 +47,7 @@ fn an_empty_frame_folder_fails_with_its_name() {
 
 #[test]
 fn an_output_folder_that_cannot_be_written_fails() {
-    let tracks = muscle_face::assets_dir().join("samples/real-smile-mediapipe-landmarks.csv");
+    let tracks = muscle_face::assets::checkout_dir().join("samples/real-smile-mediapipe-landmarks.csv");
     let (ok, stderr) = estimate(&["--tracks", tracks.to_str().unwrap(), "--out", "/proc/muscle-face/out"]);
     assert!(!ok);
     assert!(stderr.contains("/proc/muscle-face"), "{stderr}");
@@ -64,7 +64,7 @@ fn too_few_markers_on_the_neutral_frame_says_how_many_were_found_and_expected() 
 
 /// The first `count` frames of the shipped marker sample, copied into `dir`.
 fn sample_frames(dir: &std::path::Path, count: usize) {
-    let sample = muscle_face::assets_dir().join("samples/markers-smile/frames");
+    let sample = muscle_face::assets::checkout_dir().join("samples/markers-smile/frames");
     for k in 0..count {
         let name = format!("frame_{k:04}.png");
         std::fs::copy(sample.join(&name), dir.join(&name)).unwrap();
@@ -123,7 +123,8 @@ fn estimate_in(cwd: &std::path::Path, args: &[&str]) -> (bool, Option<i32>, Stri
 /// (`None` drops the row).
 fn real_track(frames: usize, edit: impl Fn(usize, &str) -> Option<String>) -> String {
     let text =
-        std::fs::read_to_string(muscle_face::assets_dir().join("samples/real-smile-mediapipe-landmarks.csv")).unwrap();
+        std::fs::read_to_string(muscle_face::assets::checkout_dir().join("samples/real-smile-mediapipe-landmarks.csv"))
+            .unwrap();
     let mut out = String::from("frame,index,x,y\n");
     for line in text.lines().skip(1) {
         let frame: usize = line.split(',').next().unwrap().parse().unwrap();

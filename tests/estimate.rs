@@ -4,7 +4,6 @@
 use glam::{Mat2, Vec2};
 use muscle_face::estimate::{EstimateError, FrameResult, INTERPOLATION_RADIUS_CM, Model, Sequence};
 use muscle_face::fitting::Affine2;
-use muscle_face::patterns;
 use muscle_face::tracks::IBUG68_TO_MEDIAPIPE;
 use std::collections::BTreeMap;
 
@@ -233,5 +232,4 @@ fn the_shipped_networks_are_wired_to_the_shipped_layout_and_feature_points() {
         muscle_face::networks::RegionNetwork::wire(&f.face, &f.features, face::Region::Mouth, forehead, "x.json")
             .unwrap_err();
     assert!(error.to_string().contains("x.json"), "{error}");
-    let _ = patterns::STEPS;
 }

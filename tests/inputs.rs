@@ -125,7 +125,7 @@ fn a_bad_tracks_row_names_its_line_and_what_is_wrong() {
 
 #[test]
 fn the_shipped_real_track_has_72_frames_of_468_landmarks() {
-    let path = muscle_face::assets_dir().join("samples/real-smile-mediapipe-landmarks.csv");
+    let path = muscle_face::assets::checkout_dir().join("samples/real-smile-mediapipe-landmarks.csv");
     let mut reader = TracksReader::open(&path, limits(Some([640, 360]))).unwrap();
     let mut frames = 0;
     while let Some(frame) = reader.next_frame().unwrap() {

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 fn sample_frame(k: usize) -> RgbImage {
-    let path = muscle_face::assets_dir().join(format!("samples/markers-smile/frames/frame_{k:04}.png"));
+    let path = muscle_face::assets::checkout_dir().join(format!("samples/markers-smile/frames/frame_{k:04}.png"));
     read_frame(&path, k).unwrap()
 }
 

@@ -11,7 +11,7 @@ fn obj(text: &str) -> Result<SurfaceMesh, MeshError> {
 
 #[test]
 fn the_canonical_face_keeps_the_mediapipe_vertex_numbering() {
-    let mesh = SurfaceMesh::load(&muscle_face::default_mesh_path()).unwrap();
+    let mesh = SurfaceMesh::load(&muscle_face::assets::checkout_dir().join(muscle_face::assets::MESH)).unwrap();
     assert_eq!(mesh.vertex_count(), 468);
     assert_eq!(mesh.triangles.len(), 898);
     // Values from the file's first and second `v` lines.

@@ -14,9 +14,11 @@ fn every_wgsl_shader_validates_with_naga() {
                 .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&source)));
             naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
                 .validate(&module)
-                .unwrap_or_else(|e| panic!("{}: {e:?}", path.display()));
+                .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&source)));
             checked.push(path.file_name().unwrap().to_string_lossy().into_owned());
         }
     }
-    assert!(checked.iter().any(|name| name == "settle.wgsl"), "checked {checked:?}");
+    for kernel in ["settle.wgsl", "render_face.wgsl"] {
+        assert!(checked.iter().any(|name| name == kernel), "{kernel} not among {checked:?}");
+    }
 }

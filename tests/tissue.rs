@@ -425,7 +425,7 @@ fn a_non_finite_drive_is_rejected_before_solving() {
 
 #[test]
 fn parameters_that_would_make_the_dynamics_unstable_are_rejected() {
-    let mesh = SurfaceMesh::load(&muscle_face::default_mesh_path()).unwrap();
+    let mesh = SurfaceMesh::load(&muscle_face::assets::checkout_dir().join(muscle_face::assets::MESH)).unwrap();
     let params = TissueParams { time_step_s: 5e-3, ..TissueParams::default() };
     let error = Tissue::build(mesh, params).expect_err("unstable");
     assert!(error.to_string().contains("time_step_s"), "{error}");

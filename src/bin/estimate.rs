@@ -333,14 +333,17 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         }
         (Source::Markers(Box::new(source)), input.clone(), PathBuf::from("out").join(name), inputs)
     } else {
-        let path = muscle_face::assets_dir().join("samples/real-smile-mediapipe-landmarks.csv");
-        eprintln!("no input given: using the shipped real landmark track {}", path.display());
+        let source = muscle_face::assets::Assets::from_env();
+        let track = source.read(muscle_face::assets::REAL_TRACK)?;
+        eprintln!("no input given: using the shipped real landmark track {}", track.name);
         let limits = ReadLimits { image_size_px: Some([640, 360]), ..limits };
+        let name = PathBuf::from(&track.name);
+        let reader = Box::new(std::io::Cursor::new(track.bytes));
         (
-            Source::Tracks(TracksReader::open(&path, limits)?),
-            path.display().to_string(),
+            Source::Tracks(TracksReader::from_reader(&name, reader, limits)?),
+            track.name.clone(),
             PathBuf::from("out/real-smile"),
-            vec![path],
+            source.path(muscle_face::assets::REAL_TRACK).into_iter().collect(),
         )
     };
     let out_dir = args.out.clone().unwrap_or(default_out);
@@ -586,7 +589,7 @@ impl Painter<'_> {
         let mut side = image::RgbImage::new(2 * input.width(), input.height());
         image::imageops::replace(&mut side, input, 0, 0);
         image::imageops::replace(&mut side, &canvas, input.width() as i64, 0);
-        Ok((frames::png_bytes(&canvas)?, frames::png_bytes(&side)?))
+        Ok((fast_png(&canvas)?, fast_png(&side)?))
     }
 }
 
@@ -664,4 +667,16 @@ fn estimate_batch(
 
 fn stem_out(path: &Path) -> PathBuf {
     PathBuf::from("out").join(path.file_stem().map_or("estimate".into(), |s| s.to_string_lossy().into_owned()))
+}
+
+/// A regenerated frame as PNG, quickly (a run writes many).
+fn fast_png(image: &image::RgbImage) -> Result<Vec<u8>> {
+    let colour = image::ExtendedColorType::Rgb8;
+    Ok(muscle_face::output::png_bytes(
+        image.as_raw(),
+        image.width(),
+        image.height(),
+        colour,
+        muscle_face::output::PngEffort::Fast,
+    )?)
 }

@@ -8,10 +8,11 @@
 
 use anyhow::Result;
 use clap::Parser;
-use face::{Face, FeaturePoints, Region};
-use muscle_face::{assets_dir, default_mesh_path, default_tissue_params, read_text, write_atomically};
+use face::{FeaturePoints, Region};
+use muscle_face::output::write_file;
+
 use std::path::PathBuf;
-use tissue::{Solver, SurfaceMesh};
+use tissue::Solver;
 
 #[derive(Parser, Debug)]
 #[command(about = "Choose the feature points of the default face")]
@@ -24,12 +25,9 @@ struct Args {
 fn main() -> Result<()> {
     let args = Args::parse();
     let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("{notice}"))?;
-    let layout_path = assets_dir().join("muscles.toml");
-    let mesh = SurfaceMesh::load(&default_mesh_path())?;
-    let face =
-        Face::build(mesh, default_tissue_params()?, &layout_path.display().to_string(), &read_text(&layout_path)?)?;
+    let face = muscle_face::default_face()?;
     let mut solver = Solver::new(face.tissue.clone(), backend);
-    let camera = render::Camera::bundled_default();
+    let camera = muscle_face::default_camera()?;
     let (points, report) = FeaturePoints::select(&face, &mut solver, &camera)?;
     let header = format!(
         "Feature points of the default face (paper §3-1) and the normalisation reference points (§3-5).\n\
@@ -47,8 +45,11 @@ fn main() -> Result<()> {
         points.region(Region::Mouth).count(),
         report.largest_correlation,
     );
-    let output = args.output.unwrap_or_else(|| assets_dir().join("feature_points.toml"));
-    write_atomically(&output, points.to_toml_string(&header).as_bytes())?;
+    let output = match args.output {
+        Some(path) => path,
+        None => muscle_face::assets::writable_dir()?.join(muscle_face::assets::FEATURE_POINTS),
+    };
+    write_file(&output, points.to_toml_string(&header).as_bytes())?;
     for (name, px) in &report.peak_displacement_px {
         eprintln!("{name:<44} peak {px:6.2} px");
     }

@@ -13,9 +13,9 @@ use anyhow::Result;
 use clap::Parser;
 use face::{MuscleVector, PresetGroup};
 use glam::Vec2;
+use mlp::SplitMix64;
 use muscle_face::estimate::{Model, Sequence};
 use muscle_face::frames::MarkerTracking;
-use muscle_face::patterns::Rng;
 use muscle_face::synthetic::{
     Blur, Curve, DEFAULT_HEAD_PIVOT_CM, Generator, HeadPose, Keyframe, MarkerStyle, SequenceSpec, head_sway, mix,
 };
@@ -53,7 +53,7 @@ fn main() -> Result<()> {
     let model = Model { face: &face, features: &features, estimator: &estimator, camera: &camera };
     let neutral = MuscleVector::neutral(&face.layout);
     let all: Vec<_> = presets.presets.iter().collect();
-    let mut rng = Rng::new(args.seed);
+    let mut rng = SplitMix64::new(args.seed);
 
     println!(
         "| expression | marker position error (px) | against the true marker positions (px) | muscle-parameter error | paper, Table 2 (px) |"
@@ -62,10 +62,10 @@ fn main() -> Result<()> {
     let mut totals = (0.0, 0.0, 0.0);
     let expressions: Vec<_> = presets.group(PresetGroup::Expression).collect();
     for (k, expression) in expressions.iter().enumerate() {
-        let other = all[(rng.unit() * all.len() as f32) as usize % all.len()];
+        let other = all[(rng.unit_f32() * all.len() as f32) as usize % all.len()];
         let mut peak = mix(&[(&expression.muscles, 0.8), (&other.muscles, 0.2)]);
         for c in &mut peak.contractions {
-            *c = (*c * (0.85 + 0.3 * rng.unit())).clamp(0.0, 1.0);
+            *c = (*c * (0.85 + 0.3 * rng.unit_f32())).clamp(0.0, 1.0);
         }
         let spec = SequenceSpec {
             frame_count: FRAMES,

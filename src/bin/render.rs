@@ -10,11 +10,11 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use face::{Face, FeaturePoints, MuscleVector, Presets, Region};
-use muscle_face::{assets_dir, default_mesh_path, default_tissue_params, read_text, write_atomically};
+use face::{Face, MuscleVector, Presets, Region};
+use muscle_face::output::{PngEffort, png_bytes, write_file};
 use render::{Camera, Marker, RenderedImage, Renderer, Scene};
 use std::path::{Path, PathBuf};
-use tissue::{Solver, SurfaceMesh};
+use tissue::Solver;
 
 #[derive(Parser, Debug)]
 #[command(about = "Render the muscle face model to PNG")]
@@ -52,17 +52,11 @@ struct Session {
 fn main() -> Result<()> {
     let args = Args::parse();
     let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("{notice}"))?;
-    let layout_path = assets_dir().join("muscles.toml");
-    let mesh_path = default_mesh_path();
-    let mesh = SurfaceMesh::load(&mesh_path)?;
-    let face =
-        Face::build(mesh, default_tissue_params()?, &layout_path.display().to_string(), &read_text(&layout_path)?)?;
-    let presets_path = assets_dir().join("presets.toml");
-    let presets =
-        Presets::from_toml_str(&presets_path.display().to_string(), &read_text(&presets_path)?, &face.layout)?;
+    let face = muscle_face::default_face()?;
+    let presets = muscle_face::default_presets(&face)?;
     let solver = Solver::new(face.tissue.clone(), backend);
-    let mut context =
-        Session { face, solver, renderer: Renderer::new(backend), camera: Camera::bundled_default(), presets };
+    let camera = muscle_face::default_camera()?;
+    let mut context = Session { face, solver, renderer: Renderer::new(backend), camera, presets };
 
     if let Some(folder) = &args.contact_sheet {
         contact_sheets(&mut context, folder)?;
@@ -186,9 +180,8 @@ fn sheet(
 
 fn placement_chart(context: &mut Session, folder: &Path) -> Result<()> {
     std::fs::create_dir_all(folder).with_context(|| format!("cannot create {}", folder.display()))?;
-    let path = assets_dir().join("feature_points.toml");
+    let points = muscle_face::default_feature_points(&context.face)?;
     let tissue = &context.face.tissue;
-    let points = FeaturePoints::from_toml_str(&path.display().to_string(), &read_text(&path)?, tissue.surface_count())?;
     let colour = |region: Region| match region {
         Region::LeftForehead => [60, 140, 255],
         Region::RightForehead => [60, 220, 120],
@@ -203,7 +196,7 @@ fn placement_chart(context: &mut Session, folder: &Path) -> Result<()> {
     scene.markers = &markers;
     scene.wireframe = Some(render::Wireframe { colour: [150, 120, 105], width_px: 0.6 });
     // Twice the default camera's resolution, so the labels have room.
-    let base = Camera::bundled_default();
+    let base = context.camera;
     let mut intrinsics = base.intrinsics;
     intrinsics.width_px *= 2;
     intrinsics.height_px *= 2;
@@ -233,21 +226,14 @@ fn placement_chart(context: &mut Session, folder: &Path) -> Result<()> {
     }
     canvas.text(8, 8, "LF1-8 BLUE  RF1-8 GREEN  M1-26 RED  REFERENCE YELLOW", 2, [235, 235, 235]);
     write_png(&folder.join("placement-chart.png"), canvas.width, canvas.height, &canvas.rgba)?;
-    write_atomically(&folder.join("placement-chart.txt"), legend.as_bytes())?;
+    write_file(&folder.join("placement-chart.txt"), legend.as_bytes())?;
     eprintln!("wrote {}", folder.join("placement-chart.png").display());
     Ok(())
 }
 
 fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<()> {
-    let mut bytes = Vec::new();
-    image::ImageEncoder::write_image(
-        image::codecs::png::PngEncoder::new(&mut bytes),
-        rgba,
-        width,
-        height,
-        image::ExtendedColorType::Rgba8,
-    )?;
-    write_atomically(path, &bytes)
+    let bytes = png_bytes(rgba, width, height, image::ExtendedColorType::Rgba8, PngEffort::Small)?;
+    write_file(path, &bytes)
 }
 
 /// An RGBA canvas with 5×7 bitmap text.

@@ -8,16 +8,27 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use face::{Face, FeaturePoints, MuscleVector, PresetGroup, Region};
 use glam::Vec2;
-use muscle_face::networks::{Estimator, FaceAxes, RegionNetwork, region_names};
-use muscle_face::patterns::{self, Action, PatternSet};
+use muscle_face::networks::{Estimator, RegionNetwork, region_names};
+use muscle_face::normalise::FaceAxes;
+use muscle_face::patterns::{self, Action};
 use render::Camera;
 use std::time::Instant;
 use tissue::Solver;
 
+/// Which training set to build.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum PatternSet {
+    /// The paper's: each forehead muscle alone and the 6 expressions; the mouth's 13 actions;
+    /// all at 11 steps (132 per forehead side, 143 for the mouth).
+    Paper,
+    /// The paper's plus random mixtures of muscles and of presets at random strengths.
+    Rich,
+}
+
 #[derive(Parser, Debug)]
 #[command(about = "Simulate training patterns, train the region networks, print the closed and open tests")]
 struct Args {
-    /// Which training set (see `PatternSet`).
+    /// Which training set.
     #[arg(long, value_enum, default_value_t = PatternSet::Rich)]
     patterns: PatternSet,
     /// Random mixtures of muscles and presets over the whole face added by `--patterns rich`,
@@ -142,8 +153,8 @@ fn main() -> Result<()> {
     let camera = muscle_face::default_camera()?;
     let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("notice: {notice}"))?;
     let mut solver = Solver::new(face.tissue.clone(), backend);
-    let neutral_px = patterns::neutral_projection(&face, &camera);
-    let axes = patterns::face_axes(&features, &neutral_px)?;
+    let neutral_px = muscle_face::fitting::rest_face_px(&face, &camera);
+    let axes = FaceAxes::measure(&features, &neutral_px)?;
 
     // Every region's own actions and the mixtures all regions share, simulated in one batch.
     let per_region: Vec<(Region, Vec<Action>)> =
@@ -209,10 +220,11 @@ fn main() -> Result<()> {
     let estimator = Estimator { networks };
 
     if !args.dry_run {
-        std::fs::create_dir_all(muscle_face::assets_dir().join("networks"))?;
+        let folder = muscle_face::assets::writable_dir()?;
+        std::fs::create_dir_all(folder.join("networks"))?;
         for network in &estimator.networks {
-            let path = muscle_face::network_path(network.region);
-            muscle_face::write_atomically(&path, network.network.to_json_string().as_bytes())?;
+            let path = folder.join(muscle_face::assets::network(network.region));
+            muscle_face::output::write_file(&path, network.network.to_json_string().as_bytes())?;
         }
     }
 
@@ -284,7 +296,7 @@ fn main() -> Result<()> {
         open.len()
     );
     if !args.dry_run {
-        println!("networks written to {}", muscle_face::assets_dir().join("networks").display());
+        println!("networks written to {}", muscle_face::assets::writable_dir()?.join("networks").display());
     }
     println!("total {:.1} s", started.elapsed().as_secs_f64());
     Ok(())

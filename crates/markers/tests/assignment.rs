@@ -157,8 +157,8 @@ fn neutral_frame_association_recovers_every_marker_from_offset_predictions() {
         assert_eq!(association.positions_px[k], Some(*t), "marker {k}");
         assert_eq!(order[association.detection_index[k].unwrap()], k);
     }
-    assert_eq!(association.missing_ids, []);
-    assert_eq!(association.unmatched_detections, []);
+    assert!(association.missing_ids.is_empty(), "{:?}", association.missing_ids);
+    assert!(association.unmatched_detections.is_empty(), "{:?}", association.unmatched_detections);
 }
 
 #[test]

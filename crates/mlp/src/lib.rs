@@ -15,6 +15,7 @@
 //!   decays, a full-batch L-BFGS polish, pattern weights and a metric on the output error;
 //!   deterministic for a seed.
 //! - [`Network::to_json_string`] / [`Network::from_json_str`]: the versioned JSON file.
+//! - [`SplitMix64`]: the seeded generator behind all of it, reproducible on every platform.
 //!
 //! Architecture invariant: this crate knows nothing of markers, muscles, images or files;
 //! inputs and outputs are plain `f32` columns with names, and persistence goes through
@@ -58,5 +59,6 @@ pub use dense::Dense;
 pub use format::{FORMAT_VERSION, LoadError};
 pub use network::{LayerSpec, Network, Scratch, ShapeError};
 pub use optimizer::Optimizer;
+pub use rng::SplitMix64;
 pub use standardisation::Standardisation;
 pub use train::{FINAL_LEARNING_RATE_SHARE, Pattern, StageReport, TrainConfig, TrainError, TrainReport};

@@ -1,4 +1,5 @@
-//! SplitMix64, the seeded generator behind initialisation, the validation split and shuffling.
+//! SplitMix64, the seeded generator behind initialisation, the validation split and shuffling,
+//! and the workspace's one generator wherever a reproducible stream is needed.
 //!
 //! SplitMix64 (Steele, Lea and Flood, "Fast splittable pseudorandom number generators",
 //! OOPSLA 2014) passes BigCrush, needs one `u64` of state and is fully reproducible across
@@ -6,41 +7,56 @@
 
 /// Reproducible 64-bit pseudorandom stream.
 #[derive(Debug, Clone)]
-pub(crate) struct SplitMix64 {
+pub struct SplitMix64 {
     state: u64,
 }
 
 impl SplitMix64 {
-    pub(crate) fn new(seed: u64) -> Self {
+    /// Seeded: the same seed gives the same stream on every platform.
+    pub fn new(seed: u64) -> Self {
         Self { state: seed }
     }
 
-    pub(crate) fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(Self::GOLDEN_GAMMA);
+        Self::mix(self.state)
+    }
+
+    /// The state increment of each step: 2⁶⁴ divided by the golden ratio, made odd.
+    pub const GOLDEN_GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+
+    /// The output function: a bijective mix of 64 bits in which every input bit affects
+    /// every output bit; also a good hash of a seed.
+    pub fn mix(mut z: u64) -> u64 {
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         z ^ (z >> 31)
     }
 
     /// Uniform in `[0, 1)` with 53 random bits.
-    pub(crate) fn unit_f64(&mut self) -> f64 {
+    pub fn unit_f64(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
+    /// Uniform in `[0, 1)` with 24 random bits, every value exact in `f32`.
+    pub fn unit_f32(&mut self) -> f32 {
+        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
+    }
+
     /// Uniform in `[-half_width, half_width)`.
-    pub(crate) fn symmetric(&mut self, half_width: f64) -> f64 {
+    pub fn symmetric(&mut self, half_width: f64) -> f64 {
         (2.0 * self.unit_f64() - 1.0) * half_width
     }
 
     /// Uniform in `0..n` by multiply-shift; the bias is below `n / 2^64`, far under anything a
     /// shuffle of a few thousand patterns could show.
-    pub(crate) fn below(&mut self, n: usize) -> usize {
+    pub fn below(&mut self, n: usize) -> usize {
         ((u128::from(self.next_u64()) * n as u128) >> 64) as usize
     }
 
     /// Fisher–Yates shuffle.
-    pub(crate) fn shuffle<T>(&mut self, items: &mut [T]) {
+    pub fn shuffle<T>(&mut self, items: &mut [T]) {
         for i in (1..items.len()).rev() {
             let j = self.below(i + 1);
             items.swap(i, j);
@@ -67,6 +83,16 @@ mod tests {
         for value in expected {
             assert_eq!(rng.next_u64(), value);
         }
+    }
+
+    #[test]
+    fn the_unit_draws_are_the_top_bits_of_the_stream() {
+        let (mut a, mut b) = (SplitMix64::new(42), SplitMix64::new(42));
+        for _ in 0..1000 {
+            let bits = b.next_u64();
+            assert_eq!(a.unit_f32(), (bits >> 40) as f32 / 16_777_216.0);
+        }
+        assert_eq!(SplitMix64::mix(SplitMix64::GOLDEN_GAMMA), SplitMix64::new(0).next_u64());
     }
 
     #[test]

@@ -18,30 +18,26 @@ pub const GREEN: [f32; 3] = [0.20, 0.70, 0.30];
 /// Linear RGB in [0, 1] of a red marker.
 pub const RED: [f32; 3] = [0.85, 0.15, 0.15];
 
-/// SplitMix64: small, seeded, good enough for test scenes.
+/// Random draws for test scenes, from the workspace's seeded generator.
 #[derive(Debug, Clone)]
 pub struct Rng {
-    state: u64,
+    bits: mlp::SplitMix64,
     /// The second normal of the last Box–Muller pair.
     spare_normal: Option<f64>,
 }
 
 impl Rng {
     pub fn new(seed: u64) -> Self {
-        Self { state: seed, spare_normal: None }
+        Self { bits: mlp::SplitMix64::new(seed), spare_normal: None }
     }
 
     pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        self.bits.next_u64()
     }
 
     /// Uniform in [0, 1).
     pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        self.bits.unit_f64()
     }
 
     /// Uniform in [lo, hi).
