@@ -1,10 +1,12 @@
-//! Prints a table of solver timings on the default face: node and spring counts, one settle
-//! from rest to tolerance, and a batch of 143 settles (the size of a region's training set),
-//! on each backend that is available; then every preset settled from rest on the CPU backend.
+//! Prints the speed tables of the README, all from one run: solver timings on the default face
+//! (node and spring counts, one settle from rest to tolerance, and a batch of 143 settles, the
+//! size of a region's training set) on each backend that is available; every preset settled
+//! from rest on the CPU backend; the three networks' inference for one frame; and the
+//! `estimate` binary beside this one on the shipped real landmark track and marker sample.
 //!
-//! `cargo run --release --bin bench [-- --repeats N]`
+//! `cargo run --release --bin bench [-- --repeats N --estimate-runs N]`
 
-use anyhow::Result;
+use anyhow::{Context, Result, bail};
 use clap::Parser;
 use std::time::{Duration, Instant};
 use tissue::{Drive, Solver, Tissue, TissueState};
@@ -21,6 +23,9 @@ struct Args {
     /// Skip the GPU backend even if an adapter exists.
     #[arg(long)]
     cpu_only: bool,
+    /// Runs of `estimate` per input; the table shows the median and the range (0 skips them).
+    #[arg(long, default_value_t = 5)]
+    estimate_runs: usize,
 }
 
 /// A smile-like load: both mouth corners' fascia pulled up and outward, scaled per simulation.
@@ -117,5 +122,91 @@ fn main() -> Result<()> {
             fastest.as_secs_f64() * 1e3
         );
     }
+    networks(&face, args.repeats)?;
+    if args.estimate_runs > 0 {
+        estimation(args.estimate_runs)?;
+    }
+    Ok(())
+}
+
+/// The three region networks' inference for one frame, on the inputs of the neutral frame.
+fn networks(face: &face::Face, repeats: usize) -> Result<()> {
+    let features = muscle_face::default_feature_points(face)?;
+    let estimator = muscle_face::load_estimator(face, &features)?;
+    println!();
+    println!("| network | shape | one inference, median |");
+    println!("|---|---|---|");
+    for wired in &estimator.networks {
+        let network = &wired.network;
+        let input = vec![0.01f32; network.input_count()];
+        let (mut scratch, mut output) = (mlp::Scratch::new(network), vec![0.0; network.output_count()]);
+        let rounds = 10_000;
+        let mut samples = Vec::new();
+        for _ in 0..repeats {
+            let start = Instant::now();
+            for _ in 0..rounds {
+                network.forward_into(std::hint::black_box(&input), &mut scratch, &mut output)?;
+                std::hint::black_box(&output);
+            }
+            samples.push(start.elapsed() / rounds);
+        }
+        println!("| {} | {} | {:.2} µs |", wired.region.name(), shape(network), median(samples).as_secs_f64() * 1e6);
+    }
+    Ok(())
+}
+
+fn shape(network: &mlp::Network) -> String {
+    let mut sizes = vec![network.input_count()];
+    sizes.extend(network.layers().iter().map(|layer| layer.outputs()));
+    sizes.iter().map(usize::to_string).collect::<Vec<_>>().join("-")
+}
+
+/// `estimate` (the binary beside this one, CPU backend) on the shipped inputs: frames per
+/// second as its report gives them, and solver steps per frame.
+fn estimation(runs: usize) -> Result<()> {
+    let binary = std::env::current_exe()?.with_file_name(format!("estimate{}", std::env::consts::EXE_SUFFIX));
+    if !binary.exists() {
+        bail!("{} is missing: build it with `cargo build --release --bins`", binary.display());
+    }
+    let scratch = std::env::temp_dir().join(format!("muscle-face-bench-{}", std::process::id()));
+    let samples = muscle_face::assets::checkout_dir().join("samples/markers-smile/frames");
+    let inputs: Vec<(&str, Vec<String>)> = vec![
+        ("real landmark track, 72 frames, `--no-frames`", vec!["--no-frames".into()]),
+        ("marker sample, 30 frames, regenerated frames written", vec![samples.display().to_string()]),
+    ];
+    println!();
+    println!("`estimate` on the CPU backend, {runs} runs each:");
+    println!();
+    println!("| input | frames/s, median | range | solver steps a frame |");
+    println!("|---|---|---|---|");
+    for (label, args) in inputs {
+        let mut rates = Vec::new();
+        let mut steps = 0.0;
+        for _ in 0..runs {
+            let out = scratch.join("out");
+            let output = std::process::Command::new(&binary)
+                .args(&args)
+                .arg("--out")
+                .arg(&out)
+                .env("MUSCLE_FACE_BACKEND", "cpu")
+                .output()
+                .with_context(|| format!("cannot run {}", binary.display()))?;
+            if !output.status.success() {
+                bail!("{} {args:?} failed: {}", binary.display(), String::from_utf8_lossy(&output.stderr));
+            }
+            let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json"))?)?;
+            rates.push(report["frames_per_second"].as_f64().context("report.json without frames_per_second")?);
+            let per_frame = report["per_frame"].as_array().context("report.json without per_frame")?;
+            steps = per_frame.iter().filter_map(|f| f["solver_steps"].as_f64()).sum::<f64>() / per_frame.len() as f64;
+        }
+        rates.sort_by(f64::total_cmp);
+        println!(
+            "| {label} | {:.0} | {:.0}–{:.0} | {steps:.0} |",
+            rates[rates.len() / 2],
+            rates[0],
+            rates[rates.len() - 1]
+        );
+    }
+    std::fs::remove_dir_all(&scratch).ok();
     Ok(())
 }

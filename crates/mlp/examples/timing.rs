@@ -6,7 +6,7 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use mlp::{Network, Pattern, Scratch, TrainConfig};
+use mlp::{Network, Pattern, Scratch, SplitMix64, TrainConfig};
 
 /// Time of one `forward_into`: the mean over 20 000 calls, best of 20 such batches, so that
 /// other work on the machine inflates it as little as possible.
@@ -32,10 +32,8 @@ fn inference_time(network: &Network) -> Duration {
 
 /// A fixed pseudo-random number in `[0, 1)` for the pair `(a, b)` (SplitMix64's finaliser).
 fn hash_unit(a: usize, b: usize) -> f32 {
-    let mut z = (a as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (b as u64).wrapping_add(0x632B_E59B);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    let z = (a as u64).wrapping_mul(SplitMix64::GOLDEN_GAMMA) ^ (b as u64).wrapping_add(0x632B_E59B);
+    (SplitMix64::mix(z) >> 40) as f32 / (1u64 << 24) as f32
 }
 
 /// 143 synthetic patterns (the paper's count per sub-area): 13 actions × 11 strength steps.

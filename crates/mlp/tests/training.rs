@@ -36,17 +36,12 @@ fn all_weights(network: &Network) -> Vec<u32> {
     network.layers().iter().flat_map(|l| l.weights().iter().chain(l.biases())).map(|w| w.to_bits()).collect()
 }
 
-#[test]
-fn the_paper_structure_learns_xor_with_adam() {
+/// The paper's structure (2-4-4-1) trained on XOR with `config` gives every pattern's target
+/// within 0.1.
+fn assert_learns_xor(config: TrainConfig) {
     let patterns = xor_patterns();
     let mut network = Network::paper(2, 4, 1, 1).unwrap();
-    let config = TrainConfig {
-        learning_rate: 0.02,
-        batch_size: 4,
-        epochs: 2000,
-        validation_fraction: 0.0,
-        ..TrainConfig::default()
-    };
+    let config = TrainConfig { batch_size: 4, validation_fraction: 0.0, ..config };
     network.train(&patterns, &config).unwrap();
     for p in &patterns {
         let y = network.predict(&p.input).unwrap()[0];
@@ -55,22 +50,14 @@ fn the_paper_structure_learns_xor_with_adam() {
 }
 
 #[test]
+fn the_paper_structure_learns_xor_with_adam() {
+    assert_learns_xor(TrainConfig { learning_rate: 0.02, epochs: 2000, ..TrainConfig::default() });
+}
+
+#[test]
 fn the_paper_structure_learns_xor_with_sgd_and_momentum() {
-    let patterns = xor_patterns();
-    let mut network = Network::paper(2, 4, 1, 1).unwrap();
-    let config = TrainConfig {
-        learning_rate: 0.05,
-        optimizer: Optimizer::SGD_MOMENTUM,
-        batch_size: 4,
-        epochs: 3000,
-        validation_fraction: 0.0,
-        ..TrainConfig::default()
-    };
-    network.train(&patterns, &config).unwrap();
-    for p in &patterns {
-        let y = network.predict(&p.input).unwrap()[0];
-        assert!((y - p.target[0]).abs() < 0.1, "xor{:?} = {y}", p.input);
-    }
+    let optimizer = Optimizer::SGD_MOMENTUM;
+    assert_learns_xor(TrainConfig { learning_rate: 0.05, optimizer, epochs: 3000, ..TrainConfig::default() });
 }
 
 #[test]
