@@ -9,20 +9,10 @@
 //! on the upper lip's inner edge, and harmonic (the mean of their neighbours) in between.
 //! Because the mouth is a hole, the lower lip follows the jaw and the upper lip stays.
 
-use crate::layout::LayoutProblem;
+use crate::spec::{JawSpec, LayoutProblem};
 use crate::topology::{LipChains, Topology};
 use glam::{Quat, Vec3};
-use serde::Deserialize;
 use tissue::{Drive, Tissue};
-
-#[derive(Deserialize, Clone)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct JawSpec {
-    pivot_cm: [f32; 3],
-    max_angle_deg: f32,
-    boundary_cm: Vec<[f32; 2]>,
-    band_cm: f32,
-}
 
 /// The jaw: its axis, its largest opening and each vertex's share of the rotation.
 #[derive(Clone, Debug, PartialEq)]

@@ -21,14 +21,16 @@ pub mod layout;
 pub mod openings;
 pub mod presets;
 pub mod response;
+pub mod spec;
 pub mod topology;
 
 pub use feature_points::{FeaturePoint, FeaturePoints, FeaturePointsError, ReferencePoints, SelectionReport};
 pub use jaw::Jaw;
-pub use layout::{LayoutError, LayoutProblem, Muscle, MuscleKind, MuscleLayout, Region, Side};
+pub use layout::{Muscle, MuscleKind, MuscleLayout, Region, Side};
 pub use openings::cut_openings;
 pub use presets::{Preset, PresetError, PresetGroup, Presets};
 pub use response::LinearResponse;
+pub use spec::{LayoutError, LayoutProblem, LayoutSpec};
 
 use glam::Vec3;
 use std::sync::Arc;
@@ -100,16 +102,28 @@ pub struct Face {
 }
 
 impl Face {
-    /// Cuts the openings the layout lists into `mesh`, builds the tissue and loads the layout.
+    /// Parses the layout file `layout_toml` (named `source_name` in errors), then
+    /// [`Face::build_from_spec`].
     pub fn build(
         mesh: tissue::SurfaceMesh,
         params: tissue::TissueParams,
         source_name: &str,
         layout_toml: &str,
     ) -> Result<Self, FaceError> {
-        let mesh = cut_openings(source_name, layout_toml, mesh)?;
+        Self::build_from_spec(mesh, params, source_name, &LayoutSpec::from_toml_str(source_name, layout_toml)?)
+    }
+
+    /// Cuts the openings `spec` lists into `mesh`, builds the tissue and builds the layout.
+    pub fn build_from_spec(
+        mesh: tissue::SurfaceMesh,
+        params: tissue::TissueParams,
+        source_name: &str,
+        spec: &LayoutSpec,
+    ) -> Result<Self, FaceError> {
+        let mesh = cut_openings(source_name, &spec.openings, mesh)?;
         let tissue = Arc::new(Tissue::build(mesh, params)?);
-        Ok(Self::new(tissue, source_name, layout_toml)?)
+        let layout = MuscleLayout::from_spec(source_name, spec, &tissue)?;
+        Ok(Self { tissue, layout })
     }
 
     /// Loads `layout_toml` (named `source_name` in errors) onto `tissue`.

@@ -8,33 +8,21 @@
 //! the contour's polygon in the front view. Vertex numbering is kept; a mesh that already has
 //! the holes is returned unchanged.
 
-use crate::layout::{LayoutError, LayoutProblem};
-use serde::Deserialize;
+use crate::spec::{LayoutError, LayoutProblem};
+use std::collections::BTreeMap;
 use tissue::SurfaceMesh;
 
-#[derive(Deserialize)]
-struct File {
-    openings: std::collections::BTreeMap<String, Vec<u32>>,
-}
-
-/// Removes the triangles inside every opening listed in the layout's `[openings]` table.
-pub fn cut_openings(source_name: &str, layout_toml: &str, mut mesh: SurfaceMesh) -> Result<SurfaceMesh, LayoutError> {
-    let error = |entry: &str, problem: LayoutProblem| LayoutError {
-        source_name: source_name.to_string(),
-        entry: entry.to_string(),
-        problem,
-    };
-    // Only the [openings] table is read here; the rest is checked by the layout.
-    let table: toml::Table =
-        toml::from_str(layout_toml).map_err(|e| error("file", LayoutProblem::Parse(e.message().to_string())))?;
-    let Some(openings) = table.get("openings") else {
-        return Ok(mesh);
-    };
-    let file: File = toml::Value::Table([("openings".to_string(), openings.clone())].into_iter().collect())
-        .try_into()
-        .map_err(|e: toml::de::Error| error("openings", LayoutProblem::Parse(e.message().to_string())))?;
+/// Removes the triangles inside every opening of `openings`, the layout's `[openings]` table
+/// ([`crate::LayoutSpec::openings`]: each opening's name and contour). `source_name` (usually
+/// the layout file's name) is quoted in every error with the opening at fault.
+pub fn cut_openings(
+    source_name: &str,
+    openings: &BTreeMap<String, Vec<u32>>,
+    mut mesh: SurfaceMesh,
+) -> Result<SurfaceMesh, LayoutError> {
+    let error = |entry: &str, problem: LayoutProblem| LayoutError::new(source_name, entry, problem);
     let n = mesh.vertex_count();
-    for (name, contour) in &file.openings {
+    for (name, contour) in openings {
         if contour.len() < 3 {
             return Err(error(name, LayoutProblem::Invalid("an opening's contour needs at least 3 vertices".into())));
         }

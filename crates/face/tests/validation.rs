@@ -3,7 +3,7 @@
 
 mod common;
 use common::{face, read};
-use face::{LayoutProblem, MuscleLayout, Presets};
+use face::{LayoutProblem, LayoutSpec, MuscleLayout, Presets};
 
 const ZYGOMATICUS: &str = "name = \"zygomaticus_major\"";
 
@@ -65,6 +65,31 @@ fn a_value_out_of_range_is_an_error_naming_the_muscle() {
         "zygomaticus_major_left",
         |p| matches!(p, LayoutProblem::OutOfRange { field: "force_n", .. }),
     );
+}
+
+/// The spec a Muscle Editor shows and saves: the shipped layout written back to TOML and read
+/// again is the same spec, and builds the same layout.
+#[test]
+fn the_shipped_layout_spec_survives_a_round_trip_through_toml() {
+    let spec = LayoutSpec::from_toml_str("assets/muscles.toml", &read("assets/muscles.toml")).expect("spec");
+    let text = spec.to_toml_string().expect("serialises");
+    let again = LayoutSpec::from_toml_str("saved.toml", &text).expect("the saved spec parses");
+    assert_eq!(again, spec);
+    assert_eq!(again.openings.len(), 3);
+    assert_eq!((again.linear.len(), again.sphincter.len(), again.ring.len()), (16, 3, 2));
+    let layout = MuscleLayout::from_spec("saved.toml", &again, &face().tissue).expect("layout");
+    assert!(layout == face().layout, "the layout built from the saved spec differs");
+}
+
+#[test]
+fn a_malformed_openings_table_is_an_error_naming_it() {
+    let text = read("assets/muscles.toml");
+    let start = text.find("[openings]").expect("openings");
+    let end = text.find("[mouth]").expect("mouth");
+    let edited = format!("{}[openings]\nmouth = [\"x\", 2]\n{}", &text[..start], &text[end..]);
+    let error = LayoutSpec::from_toml_str("test-muscles.toml", &edited).expect_err("rejected");
+    assert_eq!((error.source_name.as_str(), error.entry.as_str()), ("test-muscles.toml", "openings"));
+    assert!(matches!(error.problem, LayoutProblem::Parse(_)), "{error}");
 }
 
 /// Surface vertices over a linear muscle's course: within 0.6 cm (front view) of the segment
