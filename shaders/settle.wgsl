@@ -2,7 +2,9 @@
 // explicit steps, then reports the residual force and the energy of the state it reached.
 //
 // CPU twin: crates/tissue/src/cpu/settle.rs. The two are written to read side by side: the
-// same functions in the same order, the same floating-point operations.
+// same functions in the same order, the same floating-point operations. The host twins of
+// the structs (each named above its struct) and of the constants (all but WORKGROUP_SIZE,
+// under the same names) are in crates/tissue/src/host.rs.
 //
 // The state is the displacement of every node from its rest position (cm), not its
 // position: spring vectors are formed as rest vector + difference of displacements, so the
@@ -21,13 +23,13 @@
 // node's current tangent stiffness (biphasic springs count with the stiffness of the branch
 // they are on): momentum-accelerated Jacobi with fictitious masses.
 
-// Host twin: tissue::gpu::SettleUniforms.
+// Host twin: SettleUniforms.
 struct Uniforms {
     node_count: u32,
     batch_size: u32,
     spring_links_offset: u32,
     element_links_offset: u32,
-    // 0: dynamics with physical masses; 1: quasi-static settle.
+    // 0: dynamics with physical masses; MODE_SETTLE: quasi-static settle.
     mode: u32,
     time_step_s: f32,
     damping_n_s_per_cm: f32,
@@ -43,7 +45,7 @@ struct Uniforms {
     _pad2: u32,
 }
 
-// Host twin: tissue::Spring.
+// Host twin: Spring.
 struct Spring {
     a: u32,
     b: u32,
@@ -60,14 +62,14 @@ struct Spring {
     _pad2: u32,
 }
 
-// Host twin: tissue::Element. Corners 0..2 form the outer triangle, 3..5 the inner one.
+// Host twin: Element. Corners 0..2 form the outer triangle, 3..5 the inner one.
 struct Element {
     n0: u32, n1: u32, n2: u32, n3: u32, n4: u32, n5: u32,
     rest_volume_cm3: f32,
     stiffness_n_per_cm2: f32,
 }
 
-// Host twin: tissue::NodeStatic.
+// Host twin: NodeStatic.
 struct NodeStatic {
     rest_x_cm: f32,
     rest_y_cm: f32,
@@ -81,7 +83,7 @@ struct NodeStatic {
     _pad0: u32,
 }
 
-// Host twin: tissue::Control.
+// Host twin: Control.
 struct Control {
     iterations: u32,
     // Which half of `state` holds the current displacements of this simulation.
@@ -90,7 +92,7 @@ struct Control {
     _pad1: u32,
 }
 
-// Host twin: tissue::StepReport.
+// Host twin: StepReport.
 struct Report {
     max_residual_n: f32,
     energy_n_cm: f32,
@@ -122,6 +124,9 @@ struct Report {
 @group(0) @binding(12) var<storage, read_write> element_forces: array<vec4<f32>>;
 
 const WORKGROUP_SIZE: u32 = 256u;
+// Lengths are in cm and forces in N: a (cm/s^2) = CM_PER_M F (N) / m (kg).
+const CM_PER_M: f32 = 100.0;
+const MODE_SETTLE: u32 = 1u;
 const LAYER_FASCIA: u32 = 1u;
 const LAYER_SKULL: u32 = 2u;
 // A fascia node this close to the skull surface is in contact (cm): after the projection a
@@ -340,12 +345,11 @@ fn node_force(half: u32, b: u32, i: u32, with_energy: bool) -> NodeForce {
 
 // alpha (cm/N) and beta of the update u <- beta u + alpha F for a node.
 fn step_coefficients(info: NodeStatic, stiffness_n_per_cm: f32) -> vec2<f32> {
-    if (uniforms.mode == 1u) {
+    if (uniforms.mode == MODE_SETTLE) {
         return vec2<f32>(uniforms.relaxation / stiffness_n_per_cm, uniforms.momentum);
     }
-    // a (cm/s^2) = 100 F (N) / m (kg).
     let dt = uniforms.time_step_s;
-    return vec2<f32>(100.0 * dt * dt / info.mass_kg, 1.0 - uniforms.damping_n_s_per_cm * 100.0 * dt / info.mass_kg);
+    return vec2<f32>(CM_PER_M * dt * dt / info.mass_kg, 1.0 - uniforms.damping_n_s_per_cm * CM_PER_M * dt / info.mass_kg);
 }
 
 fn step_node(src: u32, dst: u32, b: u32, i: u32) {
@@ -419,8 +423,8 @@ fn settle(@builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_ind
         if (info.layer != LAYER_SKULL) {
             residual = length(nf.force);
             u = state[(2u * uniforms.batch_size + b) * uniforms.node_count + i].xyz;
-            kinetic_mass = info.mass_kg / (100.0 * uniforms.time_step_s * uniforms.time_step_s);
-            if (uniforms.mode == 1u) {
+            kinetic_mass = info.mass_kg / (CM_PER_M * uniforms.time_step_s * uniforms.time_step_s);
+            if (uniforms.mode == MODE_SETTLE) {
                 kinetic_mass = nf.stiffness / uniforms.relaxation;
             }
         }

@@ -1,48 +1,15 @@
 //! The GPU backend: `shaders/settle.wgsl` run for a whole batch in one dispatch per chunk of
-//! steps, one workgroup per simulation.
+//! steps, one workgroup per simulation. A device failure is returned as what failed, which
+//! the solver reports as `SolveError::Gpu`.
 
+use crate::host::{Control, SettleUniforms, StepReport};
 use crate::layered::Tissue;
-use crate::{Control, SolveError, StepReport};
-use bytemuck::{Pod, Zeroable};
+use bytemuck::Pod;
 use gpu::GpuContext;
 use wgpu::util::DeviceExt;
 
 /// The kernel's source.
 pub const SETTLE_WGSL: &str = include_str!("../../../shaders/settle.wgsl");
-
-/// Uniforms of the settle kernel. WGSL twin: `Uniforms` in shaders/settle.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct SettleUniforms {
-    /// All nodes, 3n.
-    pub node_count: u32,
-    /// Simulations in the batch.
-    pub batch_size: u32,
-    /// Where the spring links start in the topology buffer.
-    pub spring_links_offset: u32,
-    /// Where the element offsets start in the topology buffer.
-    pub element_links_offset: u32,
-    /// 0: dynamics; 1: quasi-static settle.
-    pub mode: u32,
-    /// Time step of the dynamics (s).
-    pub time_step_s: f32,
-    /// Damping γ (N·s/cm).
-    pub damping_n_s_per_cm: f32,
-    /// Settle relaxation ω.
-    pub relaxation: f32,
-    /// Settle momentum β.
-    pub momentum: f32,
-    /// Minimum height of fascia nodes over the skull (cm).
-    pub skull_gap_cm: f32,
-    /// Surface vertices n.
-    pub surface_count: u32,
-    /// Prism elements.
-    pub element_count: u32,
-    /// Springs.
-    pub spring_count: u32,
-    /// Padding to 64 bytes.
-    pub _pad: [u32; 3],
-}
 
 /// Buffers and pipeline for batches of up to `capacity` simulations of one tissue.
 #[derive(Debug)]
@@ -75,8 +42,6 @@ struct BatchBuffers {
     state_readback: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
 }
-
-const VEC4_BYTES: u64 = 16;
 
 impl GpuSettle {
     /// Uploads the tissue's constant data and compiles the kernel.
@@ -176,22 +141,22 @@ impl GpuSettle {
                 })
             };
             use wgpu::BufferUsages as U;
-            let nodes = (batch_size * node_count) as u64;
-            let report_bytes = (batch_size * std::mem::size_of::<StepReport>()) as u64;
-            let uniforms = buffer("uniforms", std::mem::size_of::<SettleUniforms>() as u64, U::UNIFORM | U::COPY_DST);
-            let loads = buffer("loads", 3 * nodes * VEC4_BYTES, U::STORAGE | U::COPY_DST);
-            let state = buffer("state", 3 * nodes * VEC4_BYTES, U::STORAGE | U::COPY_DST | U::COPY_SRC);
-            let control =
-                buffer("control", (batch_size * std::mem::size_of::<Control>()) as u64, U::STORAGE | U::COPY_DST);
+            let nodes = batch_size * node_count;
+            let elements = batch_size * element_count;
+            let springs = batch_size * spring_count;
+            let report_bytes = buffer_size::<StepReport>(batch_size);
+            let uniforms = buffer("uniforms", buffer_size::<SettleUniforms>(1), U::UNIFORM | U::COPY_DST);
+            let loads = buffer("loads", buffer_size::<[f32; 4]>(3 * nodes), U::STORAGE | U::COPY_DST);
+            let state = buffer("state", buffer_size::<[f32; 4]>(3 * nodes), U::STORAGE | U::COPY_DST | U::COPY_SRC);
+            let control = buffer("control", buffer_size::<Control>(batch_size), U::STORAGE | U::COPY_DST);
             let reports = buffer("reports", report_bytes, U::STORAGE | U::COPY_SRC);
-            let elements = (batch_size * element_count) as u64;
-            let springs = (batch_size * spring_count) as u64;
-            let element_energies = buffer("element_energies", 4 * elements, U::STORAGE);
-            let spring_forces = buffer("spring_forces", springs * VEC4_BYTES, U::STORAGE);
-            let spring_energies = buffer("spring_energies", 4 * springs, U::STORAGE);
-            let element_forces = buffer("element_forces", 6 * elements * VEC4_BYTES, U::STORAGE);
+            let element_energies = buffer("element_energies", buffer_size::<f32>(elements), U::STORAGE);
+            let spring_forces = buffer("spring_forces", buffer_size::<[f32; 4]>(springs), U::STORAGE);
+            let spring_energies = buffer("spring_energies", buffer_size::<f32>(springs), U::STORAGE);
+            let element_forces = buffer("element_forces", buffer_size::<[f32; 4]>(6 * elements), U::STORAGE);
             let reports_readback = buffer("reports_readback", report_bytes, U::MAP_READ | U::COPY_DST);
-            let state_readback = buffer("state_readback", 3 * nodes * VEC4_BYTES, U::MAP_READ | U::COPY_DST);
+            let state_readback =
+                buffer("state_readback", buffer_size::<[f32; 4]>(3 * nodes), U::MAP_READ | U::COPY_DST);
             fn entry(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
                 wgpu::BindGroupEntry { binding, resource: buffer.as_entire_binding() }
             }
@@ -244,7 +209,7 @@ impl GpuSettle {
     }
 
     /// Runs one chunk: simulation b advances `controls[b].iterations` steps. Returns the reports.
-    pub fn run_chunk(&mut self, controls: &[Control]) -> Result<Vec<StepReport>, SolveError> {
+    pub fn run_chunk(&mut self, controls: &[Control]) -> Result<Vec<StepReport>, String> {
         let batch = self.batch.as_ref().expect("upload before run_chunk");
         let device = &self.context.device;
         let queue = &self.context.queue;
@@ -257,17 +222,17 @@ impl GpuSettle {
             pass.set_bind_group(0, &batch.bind_group, &[]);
             pass.dispatch_workgroups(controls.len() as u32, 1, 1);
         }
-        let report_bytes = (controls.len() * std::mem::size_of::<StepReport>()) as u64;
+        let report_bytes = buffer_size::<StepReport>(controls.len());
         encoder.copy_buffer_to_buffer(&batch.reports, 0, &batch.reports_readback, 0, report_bytes);
         queue.submit([encoder.finish()]);
         read_back(device, &batch.reports_readback, report_bytes)
     }
 
     /// Reads the whole state buffer back (`[half 0 | half 1 | steps]`).
-    pub fn download(&mut self, batch_size: usize, node_count: usize) -> Result<Vec<[f32; 4]>, SolveError> {
+    pub fn download(&mut self, batch_size: usize, node_count: usize) -> Result<Vec<[f32; 4]>, String> {
         let batch = self.batch.as_ref().expect("upload before download");
         let device = &self.context.device;
-        let bytes = 3 * (batch_size * node_count) as u64 * VEC4_BYTES;
+        let bytes = buffer_size::<[f32; 4]>(3 * batch_size * node_count);
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("download") });
         encoder.copy_buffer_to_buffer(&batch.state, 0, &batch.state_readback, 0, bytes);
         self.context.queue.submit([encoder.finish()]);
@@ -275,21 +240,21 @@ impl GpuSettle {
     }
 }
 
-fn read_back<T: Pod>(device: &wgpu::Device, buffer: &wgpu::Buffer, bytes: u64) -> Result<Vec<T>, SolveError> {
+/// The size of `count` values of `T` in a buffer (bytes).
+fn buffer_size<T>(count: usize) -> u64 {
+    (count * std::mem::size_of::<T>()) as u64
+}
+
+fn read_back<T: Pod>(device: &wgpu::Device, buffer: &wgpu::Buffer, bytes: u64) -> Result<Vec<T>, String> {
     let slice = buffer.slice(..bytes);
     let (sender, receiver) = std::sync::mpsc::channel();
     slice.map_async(wgpu::MapMode::Read, move |result| {
         let _ = sender.send(result);
     });
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| SolveError::Gpu(format!("waiting for the device: {e}")))?;
-    receiver
-        .recv()
-        .map_err(|e| SolveError::Gpu(e.to_string()))?
-        .map_err(|e| SolveError::Gpu(format!("mapping a readback buffer: {e}")))?;
+    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| format!("waiting for the device: {e}"))?;
+    receiver.recv().map_err(|e| e.to_string())?.map_err(|e| format!("mapping a readback buffer: {e}"))?;
     let data = {
-        let view = slice.get_mapped_range().map_err(|e| SolveError::Gpu(format!("reading a mapped buffer: {e}")))?;
+        let view = slice.get_mapped_range().map_err(|e| format!("reading a mapped buffer: {e}"))?;
         bytemuck::cast_slice(&view).to_vec()
     };
     buffer.unmap();

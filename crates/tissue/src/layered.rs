@@ -8,23 +8,11 @@
 //! cross-braces per edge), fascia (fascia edges), muscle layer (fascia to skull: vertical and
 //! cross-braces). Skull nodes are never moved by the solver; the jaw moves them kinematically.
 
-use crate::cpu::settle::prism_volume;
+use crate::geometry::prism_volume;
+use crate::host::{CM_PER_M, Element, Layer, NodeStatic, Spring};
 use crate::mesh::SurfaceMesh;
 use crate::params::TissueParams;
-use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
-
-/// Which layer a node belongs to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[repr(u32)]
-pub enum Layer {
-    /// Skin surface.
-    Epidermal = 0,
-    /// Under the dermal-fatty layer; muscles insert here.
-    Fascia = 1,
-    /// Bone; fixed except where the jaw moves it.
-    Skull = 2,
-}
 
 /// Which layer a spring belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -37,60 +25,6 @@ pub enum SpringLayer {
     Fascia,
     /// Fascia to skull.
     MuscleLayer,
-}
-
-/// A biphasic spring between nodes `a` and `b`. WGSL twin: `Spring` in shaders/settle.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct Spring {
-    /// First node.
-    pub a: u32,
-    /// Second node.
-    pub b: u32,
-    /// Natural length (cm).
-    pub rest_length_cm: f32,
-    /// Stiffness for strains up to the threshold (N/cm).
-    pub stiffness_n_per_cm: f32,
-    /// Stiffness beyond the threshold (N/cm).
-    pub stiff_stiffness_n_per_cm: f32,
-    /// Strain |l - L| / L where the spring stiffens.
-    pub strain_threshold: f32,
-    /// Position of `b` minus position of `a` at rest (cm).
-    pub rest_vector_cm: [f32; 3],
-    /// Padding to 48 bytes.
-    pub _pad: [u32; 3],
-}
-
-/// A prism element: corners 0..2 the outer triangle, 3..5 the inner one beneath them.
-/// WGSL twin: `Element` in shaders/settle.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct Element {
-    /// Node indices.
-    pub nodes: [u32; 6],
-    /// Signed rest volume (cm³), the sign fixed by the triangle's winding.
-    pub rest_volume_cm3: f32,
-    /// Volume preservation stiffness (N/cm²).
-    pub stiffness_n_per_cm2: f32,
-}
-
-/// Per-node constants. WGSL twin: `NodeStatic` in shaders/settle.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct NodeStatic {
-    /// Rest position (cm).
-    pub rest_position_cm: [f32; 3],
-    /// Nodal mass (kg).
-    pub mass_kg: f32,
-    /// The constant part of the node's tangent stiffness D_i: volume preservation at rest and
-    /// restoration (N/cm). The springs' part is added per step.
-    pub static_stiffness_n_per_cm: f32,
-    /// Restoration stiffness toward the rest target (N/cm).
-    pub restoration_n_per_cm: f32,
-    /// [`Layer`] as u32.
-    pub layer: u32,
-    /// Padding to 32 bytes.
-    pub _pad: u32,
 }
 
 /// The built tissue: nodes, springs, elements and the adjacency each node gathers over.
@@ -204,7 +138,7 @@ impl Tissue {
             _ => Layer::Skull,
         };
         let node_count = 3 * n;
-        // The dynamics are stable while 100 dt² D / m < 2 with D the stiffest tangent
+        // The dynamics are stable while CM_PER_M dt² D / m < 2 with D the stiffest tangent
         // stiffness a node can have: every spring on its stiff branch.
         let mut static_stiffness = vec![0.0f32; node_count];
         let mut stiffest = vec![0.0f32; node_count];
@@ -247,7 +181,7 @@ impl Tissue {
             .filter(|(_, s)| s.layer != Layer::Skull as u32)
             .map(|(i, s)| {
                 let worst_n_per_cm = s.static_stiffness_n_per_cm + stiffest[i];
-                (i, 100.0 * params.time_step_s * params.time_step_s * worst_n_per_cm / s.mass_kg)
+                (i, CM_PER_M * params.time_step_s * params.time_step_s * worst_n_per_cm / s.mass_kg)
             })
             .max_by(|a, b| a.1.total_cmp(&b.1))
             && ratio >= 2.0

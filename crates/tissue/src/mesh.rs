@@ -4,6 +4,7 @@
 //! are converted. Vertex numbering is kept exactly as in the file, because landmark trackers
 //! address vertices by index (MediaPipe landmark i is vertex i of the canonical mesh).
 
+use crate::host::CM_PER_M;
 use std::path::{Path, PathBuf};
 
 /// A triangulated surface.
@@ -341,7 +342,7 @@ impl SurfaceMesh {
                     continue;
                 };
                 let count_before = positions_cm.len();
-                positions_cm.extend(positions.map(|p| [p[0] * 100.0, p[1] * 100.0, p[2] * 100.0]));
+                positions_cm.extend(positions.map(|p| [p[0] * CM_PER_M, p[1] * CM_PER_M, p[2] * CM_PER_M]));
                 let added = (positions_cm.len() - count_before) as u32;
                 match reader.read_tex_coords(0) {
                     Some(t) => uvs.extend(t.into_f32()),

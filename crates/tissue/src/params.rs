@@ -10,6 +10,7 @@
 //! chosen for the canonical face mesh (about 15 cm tall); the shipped defaults are in
 //! `assets/tissue.toml`.
 
+use crate::host::CM_PER_M;
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the layered tissue and of its solver.
@@ -190,7 +191,7 @@ impl TissueParams {
         )?;
         // Semi-implicit Euler is stable while the damping factor 1 - γ dt / m stays positive.
         let min_mass = self.epidermal_node_mass_kg.min(self.fascia_node_mass_kg);
-        let damping_factor = 100.0 * self.damping_n_s_per_cm * self.time_step_s / min_mass;
+        let damping_factor = CM_PER_M * self.damping_n_s_per_cm * self.time_step_s / min_mass;
         check("damping_n_s_per_cm", damping_factor as f64, damping_factor < 1.0, "γ·dt/m must stay below 1")?;
         Ok(())
     }

@@ -12,14 +12,13 @@
 //! at a time, as the kernel spreads it over workgroups (a lone simulation's step, about
 //! 0.07 ms, is too short to share between threads).
 
-use crate::gpu::SettleUniforms;
-use crate::layered::{Element, NodeStatic, Spring, Tissue};
-use crate::{Control, StepReport};
-use glam::{Mat4, Vec3, Vec4};
-
-const LAYER_FASCIA: u32 = 1;
-const LAYER_SKULL: u32 = 2;
-const CONTACT_TOLERANCE_CM: f32 = 1e-4;
+use crate::geometry::{LANES, Lanes3, prism_volumes};
+use crate::host::{
+    CM_PER_M, CONTACT_TOLERANCE_CM, Control, Element, LAYER_FASCIA, LAYER_SKULL, MODE_SETTLE, NodeStatic,
+    SettleUniforms, Spring, StepReport,
+};
+use crate::layered::Tissue;
+use glam::{Vec3, Vec4};
 
 /// One simulation's buffers: its slice of the kernel's state and loads, and the per-node
 /// sums of phase one.
@@ -62,9 +61,6 @@ impl NodeSums {
         }
     }
 }
-
-/// Springs per group: the twin computes a group's springs side by side, one per SIMD lane.
-const LANES: usize = 4;
 
 /// The tissue's springs and elements in groups of [`LANES`], field by field, for the twin's
 /// SIMD lanes. A last group that is not full has lanes that are computed but not used.
@@ -232,101 +228,6 @@ fn spring_force(displacements: &[[f32; 4]], g: &SpringGroup) -> GroupForces {
     }
 }
 
-/// A 3-vector per lane: x, y and z each across the lanes of a group.
-#[derive(Clone, Copy, Debug)]
-struct Lanes3 {
-    x: Vec4,
-    y: Vec4,
-    z: Vec4,
-}
-
-impl Lanes3 {
-    const ZERO: Self = Self { x: Vec4::ZERO, y: Vec4::ZERO, z: Vec4::ZERO };
-
-    /// Lane l from column l's x, y and z.
-    fn from_columns(columns: [Vec4; LANES]) -> Self {
-        let rows = Mat4::from_cols(columns[0], columns[1], columns[2], columns[3]).transpose();
-        Self { x: rows.x_axis, y: rows.y_axis, z: rows.z_axis }
-    }
-
-    /// Every lane holds `v`.
-    fn splat(v: Vec3) -> Self {
-        Self { x: Vec4::splat(v.x), y: Vec4::splat(v.y), z: Vec4::splat(v.z) }
-    }
-
-    /// The vector of each lane, with lane l of `w` as its w.
-    fn columns(self, w: Vec4) -> [Vec4; LANES] {
-        let columns = Mat4::from_cols(self.x, self.y, self.z, w).transpose();
-        [columns.x_axis, columns.y_axis, columns.z_axis, columns.w_axis]
-    }
-
-    fn scale(self, s: Vec4) -> Self {
-        Self { x: s * self.x, y: s * self.y, z: s * self.z }
-    }
-
-    fn divide(self, s: Vec4) -> Self {
-        Self { x: self.x / s, y: self.y / s, z: self.z / s }
-    }
-
-    fn dot(self, o: Self) -> Vec4 {
-        self.x * o.x + self.y * o.y + self.z * o.z
-    }
-
-    fn cross(self, o: Self) -> Self {
-        Self { x: self.y * o.z - self.z * o.y, y: self.z * o.x - self.x * o.z, z: self.x * o.y - self.y * o.x }
-    }
-}
-
-impl std::ops::Add for Lanes3 {
-    type Output = Self;
-    fn add(self, o: Self) -> Self {
-        Self { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
-    }
-}
-
-impl std::ops::Sub for Lanes3 {
-    type Output = Self;
-    fn sub(self, o: Self) -> Self {
-        Self { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
-    }
-}
-
-/// Signed volume of a prism and its gradient with respect to each corner. The side faces are
-/// the bilinear patches between outer triangle a (corners 0..2) and inner triangle b (3..5),
-/// so the volume does not depend on how the corners are numbered (a split into tetrahedra
-/// would, and mirror-image prisms would then differ). With P_i = 2a_i + b_i,
-/// Q_i = a_i + 2b_i, S = sum over i of P_i x a_(i+1) + Q_i x b_(i+1) and D = sum of (b_i - a_i):
-///   V = D . S / 36,  dV/da_k = ((P_(k+1) - P_(k-1)) x D - S) / 36,
-///   dV/db_k = ((Q_(k+1) - Q_(k-1)) x D + S) / 36.
-/// Corners are taken relative to corner 0 to keep f32 precision.
-pub(crate) fn prism_volume(corners: [Vec3; 6]) -> (f32, [Vec3; 6]) {
-    let (volume, gradient) = prism_volumes(corners.map(Lanes3::splat));
-    (volume.x, gradient.map(|g| g.columns(Vec4::ZERO)[0].truncate()))
-}
-
-/// [`prism_volume`] of one prism per lane.
-#[inline(always)]
-fn prism_volumes(c: [Lanes3; 6]) -> (Vec4, [Lanes3; 6]) {
-    let two = Vec4::splat(2.0);
-    let a = [Lanes3::ZERO, c[1] - c[0], c[2] - c[0]];
-    let b = [c[3] - c[0], c[4] - c[0], c[5] - c[0]];
-    let p = [0, 1, 2].map(|i| a[i].scale(two) + b[i]);
-    let q = [0, 1, 2].map(|i| a[i] + b[i].scale(two));
-    let mut s = Lanes3::ZERO;
-    for i in 0..3 {
-        s = s + (p[i].cross(a[(i + 1) % 3]) + q[i].cross(b[(i + 1) % 3]));
-    }
-    let d = (b[0] + b[1] + b[2]) - (a[0] + a[1] + a[2]);
-    let thirty_six = Vec4::splat(36.0);
-    let mut gradient = [Lanes3::ZERO; 6];
-    for k in 0..3 {
-        let (next, previous) = ((k + 1) % 3, (k + 2) % 3);
-        gradient[k] = ((p[next] - p[previous]).cross(d) - s).divide(thirty_six);
-        gradient[k + 3] = ((q[next] - q[previous]).cross(d) + s).divide(thirty_six);
-    }
-    (d.dot(s) / thirty_six, gradient)
-}
-
 /// Per corner, each lane's element's volume-preservation force on it (N, w = 0); and each
 /// lane's energy (N·cm). Inlined, like [`node_force`], into the step's loops: as calls they
 /// cost about a sixth of the step.
@@ -390,11 +291,11 @@ fn node_force(view: &View, displacements: &[[f32; 4]], i: usize, with_energy: bo
 }
 
 fn step_coefficients(u: &SettleUniforms, info: &NodeStatic, stiffness_n_per_cm: f32) -> (f32, f32) {
-    if u.mode == 1 {
+    if u.mode == MODE_SETTLE {
         return (u.relaxation / stiffness_n_per_cm, u.momentum);
     }
     let dt = u.time_step_s;
-    (100.0 * dt * dt / info.mass_kg, 1.0 - u.damping_n_s_per_cm * 100.0 * dt / info.mass_kg)
+    (CM_PER_M * dt * dt / info.mass_kg, 1.0 - u.damping_n_s_per_cm * CM_PER_M * dt / info.mass_kg)
 }
 
 fn step_node(view: &View, src: &[[f32; 4]], dst: &mut [f32; 4], step: &mut [f32; 4], i: usize) {
@@ -499,8 +400,8 @@ pub fn settle(
         if info.layer != LAYER_SKULL {
             residual = nf.force.length();
             u = xyz(steps_cm[i]);
-            kinetic_mass = info.mass_kg / (100.0 * uniforms.time_step_s * uniforms.time_step_s);
-            if uniforms.mode == 1 {
+            kinetic_mass = info.mass_kg / (CM_PER_M * uniforms.time_step_s * uniforms.time_step_s);
+            if uniforms.mode == MODE_SETTLE {
                 kinetic_mass = nf.stiffness / uniforms.relaxation;
             }
         }
@@ -517,55 +418,4 @@ pub fn settle(
     control.parity = half;
     control.iterations = 0;
     report
-}
-
-#[cfg(test)]
-mod tests {
-    use super::prism_volume;
-    use glam::Vec3;
-
-    fn sheared_prism() -> [Vec3; 6] {
-        [
-            Vec3::new(0.1, 0.0, 0.3),
-            Vec3::new(1.2, 0.1, 0.2),
-            Vec3::new(0.2, 0.9, 0.5),
-            Vec3::new(0.3, -0.1, -0.4),
-            Vec3::new(1.0, 0.3, -0.6),
-            Vec3::new(0.1, 1.1, -0.2),
-        ]
-    }
-
-    #[test]
-    fn a_right_prism_has_area_times_height() {
-        let h = 0.7;
-        let top = [Vec3::ZERO, Vec3::X, Vec3::Y];
-        let corners = [top[0], top[1], top[2], top[0] - h * Vec3::Z, top[1] - h * Vec3::Z, top[2] - h * Vec3::Z];
-        assert!((prism_volume(corners).0 + 0.5 * h).abs() < 1e-6, "inner triangle below a +z winding: V = -A h");
-    }
-
-    #[test]
-    fn the_volume_does_not_depend_on_which_corner_comes_first_and_flips_sign_with_the_winding() {
-        let c = sheared_prism();
-        let v = prism_volume(c).0;
-        let rotated = [c[1], c[2], c[0], c[4], c[5], c[3]];
-        let mirrored_winding = [c[0], c[2], c[1], c[3], c[5], c[4]];
-        assert!((prism_volume(rotated).0 - v).abs() < 1e-6);
-        assert!((prism_volume(mirrored_winding).0 + v).abs() < 1e-6);
-    }
-
-    #[test]
-    fn the_gradient_matches_finite_differences() {
-        let c = sheared_prism();
-        let (_, gradient) = prism_volume(c);
-        let h = 1e-3;
-        for k in 0..6 {
-            for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
-                let (mut plus, mut minus) = (c, c);
-                plus[k] += h * axis;
-                minus[k] -= h * axis;
-                let numeric = (prism_volume(plus).0 - prism_volume(minus).0) / (2.0 * h);
-                assert!((numeric - gradient[k].dot(axis)).abs() < 1e-3, "corner {k}: {numeric} vs {}", gradient[k]);
-            }
-        }
-    }
 }

@@ -1,0 +1,549 @@
+//! The solver: [`Solver::settle_batch`] brings B independent simulations of one tissue to
+//! their quasi-static equilibrium, [`Solver::advance`] integrates their dynamics in time; what
+//! drives a simulation ([`Drive`]), its state ([`TissueState`]) and what a solve reports or
+//! why it failed.
+
+use crate::cpu;
+use crate::cpu::settle::SimulationBuffers;
+use crate::gpu::GpuSettle;
+use crate::host::{Control, Mode, SettleUniforms, StepReport};
+use crate::layered::Tissue;
+use rayon::prelude::*;
+
+/// What drives one simulation: per node an applied force, a rest target for the nodal
+/// restoration (and, for skull nodes, their prescribed position), and the outward skull
+/// normal used by the skull penetration constraint.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Drive {
+    /// Applied force per node (N).
+    pub applied_force_n: Vec<[f32; 3]>,
+    /// Rest target per node (cm); skull nodes are held exactly here.
+    pub rest_target_cm: Vec<[f32; 3]>,
+    /// Outward skull normal per node (only fascia nodes use it).
+    pub skull_normal: Vec<[f32; 3]>,
+}
+
+impl Drive {
+    /// No applied force, rest targets at the rest positions.
+    pub fn at_rest(tissue: &Tissue) -> Self {
+        let n = tissue.surface_count();
+        let skull_normal = (0..3).flat_map(|_| tissue.normals.iter().copied()).collect::<Vec<_>>();
+        debug_assert_eq!(skull_normal.len(), 3 * n);
+        Self {
+            applied_force_n: vec![[0.0; 3]; tissue.node_count()],
+            rest_target_cm: tissue.rest_positions_cm.clone(),
+            skull_normal,
+        }
+    }
+
+    fn check(&self, tissue: &Tissue, simulation: usize) -> Result<(), SolveError> {
+        let n = tissue.node_count();
+        for (what, len) in [
+            ("applied_force_n", self.applied_force_n.len()),
+            ("rest_target_cm", self.rest_target_cm.len()),
+            ("skull_normal", self.skull_normal.len()),
+        ] {
+            if len != n {
+                return Err(SolveError::Shape { simulation, what, expected: n, found: len });
+            }
+        }
+        let all = self.applied_force_n.iter().chain(&self.rest_target_cm).chain(&self.skull_normal);
+        if all.flatten().any(|c| !c.is_finite()) {
+            return Err(SolveError::NonFiniteInput { simulation });
+        }
+        Ok(())
+    }
+}
+
+/// Positions and per-step displacements of every node of one simulation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TissueState {
+    /// Node positions (cm).
+    pub positions_cm: Vec<[f32; 3]>,
+    /// Displacement in the last step (cm); the velocity times the time step.
+    pub steps_cm: Vec<[f32; 3]>,
+}
+
+impl TissueState {
+    /// Every node at rest, not moving.
+    pub fn at_rest(tissue: &Tissue) -> Self {
+        Self { positions_cm: tissue.rest_positions_cm.clone(), steps_cm: vec![[0.0; 3]; tissue.node_count()] }
+    }
+
+    /// The epidermal (skin surface) positions: the first n nodes.
+    pub fn surface_cm<'a>(&'a self, tissue: &Tissue) -> &'a [[f32; 3]] {
+        &self.positions_cm[..tissue.surface_count()]
+    }
+}
+
+/// The outcome of a settle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SettleReport {
+    /// Steps taken.
+    pub steps: u32,
+    /// Largest net force on a free node at the end (N); below the tolerance.
+    pub max_residual_n: f32,
+    /// Energy at each residual check (N·cm), first to last.
+    pub energy_history_n_cm: Vec<f32>,
+    /// Largest net force on a free node at each check (N), first to last.
+    pub residual_history_n: Vec<f32>,
+    /// The relaxation the settle converged with (lower than the parameter's after a retry).
+    pub relaxation: f32,
+}
+
+impl SolveError {
+    /// The simulation of the batch the error is about, if it is about one.
+    pub fn simulation(&self) -> Option<usize> {
+        match self {
+            SolveError::Unstable { simulation, .. }
+            | SolveError::NotConverged { simulation, .. }
+            | SolveError::Shape { simulation, .. }
+            | SolveError::NonFiniteInput { simulation } => Some(*simulation),
+            SolveError::BatchMismatch { .. } | SolveError::Gpu(_) => None,
+        }
+    }
+
+    /// The same error, naming simulation `index` of the caller's batch.
+    fn for_simulation(self, index: usize) -> Self {
+        match self {
+            SolveError::Unstable { steps, reason, .. } => SolveError::Unstable { simulation: index, steps, reason },
+            SolveError::NotConverged { steps, residual_n, tolerance_n, .. } => {
+                SolveError::NotConverged { simulation: index, steps, residual_n, tolerance_n }
+            }
+            other => other,
+        }
+    }
+}
+
+/// A solve that failed. Never returned with positions: the state is left as it was given.
+#[derive(Debug, thiserror::Error)]
+pub enum SolveError {
+    /// Non-finite values or growing energy: the integration diverged.
+    #[error("simulation {simulation} diverged after {steps} steps: {reason}")]
+    Unstable {
+        /// Index in the batch.
+        simulation: usize,
+        /// Steps taken when it was detected.
+        steps: u32,
+        /// What was seen.
+        reason: String,
+    },
+    /// The residual did not fall below the tolerance within the step limit.
+    #[error(
+        "simulation {simulation} did not converge in {steps} steps: residual {residual_n:e} N > tolerance {tolerance_n:e} N"
+    )]
+    NotConverged {
+        /// Index in the batch.
+        simulation: usize,
+        /// Steps taken.
+        steps: u32,
+        /// Residual reached (N).
+        residual_n: f32,
+        /// Tolerance (N).
+        tolerance_n: f32,
+    },
+    /// An input of the wrong length.
+    #[error("simulation {simulation}: {what} has {found} entries, the tissue has {expected} nodes")]
+    Shape {
+        /// Index in the batch.
+        simulation: usize,
+        /// Which input.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        found: usize,
+    },
+    /// A NaN or infinite input.
+    #[error("simulation {simulation}: the drive or the state contains a NaN or infinite value")]
+    NonFiniteInput {
+        /// Index in the batch.
+        simulation: usize,
+    },
+    /// States and drives of different counts.
+    #[error("{states} states but {drives} drives")]
+    BatchMismatch {
+        /// States given.
+        states: usize,
+        /// Drives given.
+        drives: usize,
+    },
+    /// The GPU failed.
+    #[error("GPU: {0}")]
+    Gpu(String),
+}
+
+/// A settle is declared unstable when its energy rises above the energy it started with by
+/// more than its own magnitude (plus [`ENERGY_SLACK_N_CM`]), or a node moves more than
+/// [`MAX_STEP_CM`] in one step. A diverging solve soon passes both bounds; a converging one
+/// can raise its energy a little (a momentum step overshoots; the skull constraint pushes
+/// fascia out when the jaw moves the skull into it), which is why small rises are allowed.
+pub const ENERGY_START_FRACTION: f32 = 1.0;
+/// Absolute slack of the energy check (N·cm).
+pub const ENERGY_SLACK_N_CM: f32 = 1e-3;
+/// No node of a converging solve moves this far in one step (cm).
+pub const MAX_STEP_CM: f32 = 1.0;
+/// How often a failed settle is retried with half the relaxation.
+pub const SETTLE_RETRIES: usize = 3;
+
+/// A settle whose best residual over its last [`STALL_WINDOW_CHECKS`] checks is not 20 %
+/// below its best before them has fallen into an oscillation (a spring flipping between its
+/// branches, a node chattering on the skull) that the momentum sustains; it is stopped and
+/// retried rather than run to `max_steps`. The slowest converging settles seen still gain a
+/// factor of about two in that many checks.
+pub const STALL_WINDOW_CHECKS: usize = 16;
+
+fn residual_stalls(history: &[f32]) -> Option<String> {
+    if history.len() < 2 * STALL_WINDOW_CHECKS {
+        return None;
+    }
+    let (before, recent) = history.split_at(history.len() - STALL_WINDOW_CHECKS);
+    let best_before = before.iter().copied().fold(f32::INFINITY, f32::min);
+    let best_recent = recent.iter().copied().fold(f32::INFINITY, f32::min);
+    (best_recent > 0.8 * best_before).then(|| {
+        format!(
+            "the residual stalled at {best_recent:e} N (it was {best_before:e} N {STALL_WINDOW_CHECKS} checks before)"
+        )
+    })
+}
+
+fn energy_diverges(history: &[f32], latest: f32) -> Option<String> {
+    let first = *history.first()?;
+    (latest > first + ENERGY_START_FRACTION * first.abs() + ENERGY_SLACK_N_CM)
+        .then(|| format!("the energy grew above its starting value {first:e} to {latest:e} N·cm"))
+}
+
+/// How one pass of [`Solver::run`] steps: the settle's relaxation, its step limit, and whether
+/// a stalled residual ends it early.
+#[derive(Clone, Copy, Debug)]
+struct Attempt {
+    relaxation: f32,
+    max_steps: u32,
+    stop_on_stall: bool,
+}
+
+enum Engine {
+    /// The CPU twin, with the springs and elements grouped for its SIMD lanes.
+    Cpu(cpu::settle::Lanes),
+    Gpu(Box<GpuSettle>),
+}
+
+/// Settles or advances batches of simulations of one tissue on one backend.
+pub struct Solver {
+    tissue: std::sync::Arc<Tissue>,
+    engine: Engine,
+}
+
+impl std::fmt::Debug for Solver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Solver").field("backend", &self.backend_name()).finish()
+    }
+}
+
+impl Solver {
+    /// A solver for `tissue` on `backend`.
+    pub fn new(tissue: std::sync::Arc<Tissue>, backend: ::gpu::Backend) -> Self {
+        let engine = match backend {
+            ::gpu::Backend::Cpu => Engine::Cpu(cpu::settle::Lanes::new(&tissue)),
+            ::gpu::Backend::Gpu(context) => Engine::Gpu(Box::new(GpuSettle::new(context, &tissue))),
+        };
+        Self { tissue, engine }
+    }
+
+    /// The tissue it solves.
+    pub fn tissue(&self) -> &std::sync::Arc<Tissue> {
+        &self.tissue
+    }
+
+    /// "cpu" or the GPU adapter.
+    pub fn backend_name(&self) -> String {
+        match &self.engine {
+            Engine::Cpu(_) => "cpu".into(),
+            Engine::Gpu(g) => format!("gpu: {}", g.context().describe()),
+        }
+    }
+
+    /// Settles one simulation; see [`Solver::settle_batch`].
+    pub fn settle(&mut self, state: &mut TissueState, drive: &Drive) -> Result<SettleReport, SolveError> {
+        let mut reports = self.settle_batch(std::slice::from_mut(state), std::slice::from_ref(drive))?;
+        Ok(reports.remove(0))
+    }
+
+    /// Brings every simulation to the quasi-static equilibrium of its drive, warm-started from
+    /// the given states. Convergence: the largest net force on any free node is below
+    /// `params.force_tolerance_n`, checked every `params.check_interval_steps` steps. Each
+    /// simulation stops at its own check, so a batch gives the same result as single runs.
+    ///
+    /// A simulation that diverges, stalls (see [`STALL_WINDOW_CHECKS`]) or does not converge is
+    /// retried from its given state with half the relaxation and twice the step limit, up to
+    /// [`SETTLE_RETRIES`] times (large strains make the Jacobi scale optimistic); if it still
+    /// fails, the error names it and every state is left untouched.
+    pub fn settle_batch(
+        &mut self,
+        states: &mut [TissueState],
+        drives: &[Drive],
+    ) -> Result<Vec<SettleReport>, SolveError> {
+        let mut work = states.to_vec();
+        let params = &self.tissue.params;
+        // Only the first attempt stops early on a stall: it is the one that oscillates, and the
+        // slower retries must be given their whole step limit.
+        let mut attempt = Attempt { relaxation: params.relaxation, max_steps: params.max_steps, stop_on_stall: true };
+        let mut outcomes = self.run(&mut work, drives, Mode::Settle, None, attempt)?;
+        for _ in 0..SETTLE_RETRIES {
+            let failed: Vec<usize> = (0..outcomes.len()).filter(|&b| outcomes[b].is_err()).collect();
+            if failed.is_empty() {
+                break;
+            }
+            // Half the step needs about twice the steps.
+            attempt = Attempt {
+                relaxation: 0.5 * attempt.relaxation,
+                max_steps: attempt.max_steps.saturating_mul(2),
+                stop_on_stall: false,
+            };
+            let mut retry_states: Vec<TissueState> = failed.iter().map(|&b| states[b].clone()).collect();
+            let retry_drives: Vec<Drive> = failed.iter().map(|&b| drives[b].clone()).collect();
+            let retried = self.run(&mut retry_states, &retry_drives, Mode::Settle, None, attempt)?;
+            for ((&b, outcome), state) in failed.iter().zip(retried).zip(retry_states) {
+                if outcome.is_ok() {
+                    work[b] = state;
+                }
+                outcomes[b] = outcome.map_err(|e| e.for_simulation(b));
+            }
+        }
+        let reports = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
+        states.clone_from_slice(&work);
+        Ok(reports)
+    }
+
+    /// Integrates the dynamics for `steps` time steps of `params.time_step_s` each.
+    pub fn advance(
+        &mut self,
+        states: &mut [TissueState],
+        drives: &[Drive],
+        steps: u32,
+    ) -> Result<Vec<SettleReport>, SolveError> {
+        let mut work = states.to_vec();
+        let attempt = Attempt { relaxation: self.tissue.params.relaxation, max_steps: steps, stop_on_stall: false };
+        let outcomes = self.run(&mut work, drives, Mode::Dynamics, Some(steps), attempt)?;
+        let reports = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
+        states.clone_from_slice(&work);
+        Ok(reports)
+    }
+
+    /// Runs a batch; per simulation its report or why it failed. Failed simulations' states
+    /// are left as given; errors about the inputs or the device fail the whole batch.
+    fn run(
+        &mut self,
+        states: &mut [TissueState],
+        drives: &[Drive],
+        mode: Mode,
+        fixed_steps: Option<u32>,
+        attempt: Attempt,
+    ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
+        let Attempt { relaxation, max_steps, stop_on_stall } = attempt;
+        let tissue = self.tissue.clone();
+        let params = &tissue.params;
+        if states.len() != drives.len() {
+            return Err(SolveError::BatchMismatch { states: states.len(), drives: drives.len() });
+        }
+        let batch_size = states.len();
+        if batch_size == 0 {
+            return Ok(Vec::new());
+        }
+        let node_count = tissue.node_count();
+        for (simulation, (state, drive)) in states.iter().zip(drives).enumerate() {
+            drive.check(&tissue, simulation)?;
+            for (what, len) in [("positions_cm", state.positions_cm.len()), ("steps_cm", state.steps_cm.len())] {
+                if len != node_count {
+                    return Err(SolveError::Shape { simulation, what, expected: node_count, found: len });
+                }
+            }
+            if state.positions_cm.iter().chain(&state.steps_cm).flatten().any(|c| !c.is_finite()) {
+                return Err(SolveError::NonFiniteInput { simulation });
+            }
+        }
+        let uniforms = SettleUniforms {
+            node_count: node_count as u32,
+            batch_size: batch_size as u32,
+            spring_links_offset: tissue.spring_links_offset,
+            element_links_offset: tissue.element_links_offset,
+            mode: mode as u32,
+            time_step_s: params.time_step_s,
+            damping_n_s_per_cm: params.damping_n_s_per_cm,
+            relaxation,
+            momentum: params.momentum,
+            skull_gap_cm: params.skull_gap_cm,
+            surface_count: tissue.surface_count() as u32,
+            element_count: tissue.elements.len() as u32,
+            spring_count: tissue.springs.len() as u32,
+            _pad: [0; 3],
+        };
+        let mut buffers: Vec<SimulationBuffers> =
+            states.iter().zip(drives).map(|(state, drive)| initial_buffers(&tissue, state, drive)).collect();
+        if let Engine::Gpu(gpu) = &mut self.engine {
+            let mut loads = Vec::with_capacity(3 * batch_size * node_count);
+            let mut packed = Vec::with_capacity(3 * batch_size * node_count);
+            for b in &buffers {
+                loads.extend_from_slice(&b.loads);
+            }
+            for half in 0..2 {
+                for b in &buffers {
+                    packed.extend_from_slice(&b.displacements_cm[half]);
+                }
+            }
+            for b in &buffers {
+                packed.extend_from_slice(&b.steps_cm);
+            }
+            gpu.upload(&uniforms, &loads, &packed);
+        }
+
+        let interval = fixed_steps.map_or(params.check_interval_steps, |s| s.min(params.check_interval_steps));
+        let limit = fixed_steps.unwrap_or(max_steps);
+        let mut controls = vec![Control::default(); batch_size];
+        let mut steps = vec![0u32; batch_size];
+        let mut done = vec![false; batch_size];
+        let mut histories: Vec<Vec<f32>> = vec![Vec::new(); batch_size];
+        let mut residuals: Vec<Vec<f32>> = vec![Vec::new(); batch_size];
+        let mut failures: Vec<Option<SolveError>> = (0..batch_size).map(|_| None).collect();
+        let mut first = true;
+        while first || done.iter().any(|d| !d) {
+            for b in 0..batch_size {
+                controls[b].iterations = if done[b] || first { 0 } else { interval.min(limit - steps[b]) };
+            }
+            let reports = match &mut self.engine {
+                // A finished simulation's report is not read: the twin skips it (the kernel's
+                // workgroup reports it anyway, within the same dispatch).
+                Engine::Cpu(lanes) => buffers
+                    .par_iter_mut()
+                    .zip(controls.par_iter_mut())
+                    .zip(done.par_iter())
+                    .map(|((buffer, control), &done)| match done {
+                        true => StepReport::default(),
+                        false => cpu::settle::settle(&tissue, lanes, &uniforms, buffer, control),
+                    })
+                    .collect::<Vec<_>>(),
+                Engine::Gpu(gpu) => {
+                    let reports = gpu.run_chunk(&controls).map_err(SolveError::Gpu)?;
+                    for control in &mut controls {
+                        control.parity = (control.parity + control.iterations) % 2;
+                        control.iterations = 0;
+                    }
+                    reports
+                }
+            };
+            for b in 0..batch_size {
+                if done[b] {
+                    continue;
+                }
+                if !first {
+                    steps[b] += interval.min(limit - steps[b]);
+                }
+                let report = reports[b];
+                let diverged = if report.non_finite != 0 {
+                    Some("a position or force became NaN or infinite".to_string())
+                } else if report.max_step_cm > MAX_STEP_CM {
+                    Some(format!("a node moved {:.2} cm in one step", report.max_step_cm))
+                } else if mode == Mode::Settle {
+                    energy_diverges(&histories[b], report.energy_n_cm)
+                } else {
+                    None
+                };
+                if let Some(reason) = diverged {
+                    failures[b] = Some(SolveError::Unstable { simulation: b, steps: steps[b], reason });
+                    done[b] = true;
+                    continue;
+                }
+                histories[b].push(report.energy_n_cm);
+                residuals[b].push(report.max_residual_n);
+                if stop_on_stall
+                    && report.max_residual_n > params.force_tolerance_n
+                    && let Some(reason) = residual_stalls(&residuals[b])
+                {
+                    failures[b] = Some(SolveError::Unstable { simulation: b, steps: steps[b], reason });
+                    done[b] = true;
+                    continue;
+                }
+                let finished = match fixed_steps {
+                    Some(_) => steps[b] >= limit,
+                    None => report.max_residual_n <= params.force_tolerance_n,
+                };
+                if finished {
+                    done[b] = true;
+                } else if steps[b] >= limit {
+                    failures[b] = Some(SolveError::NotConverged {
+                        simulation: b,
+                        steps: steps[b],
+                        residual_n: report.max_residual_n,
+                        tolerance_n: params.force_tolerance_n,
+                    });
+                    done[b] = true;
+                }
+            }
+            first = false;
+        }
+
+        if let Engine::Gpu(gpu) = &mut self.engine {
+            let packed = gpu.download(batch_size, node_count).map_err(SolveError::Gpu)?;
+            let plane = batch_size * node_count;
+            for (b, buffer) in buffers.iter_mut().enumerate() {
+                let half = controls[b].parity as usize;
+                let start = half * plane + b * node_count;
+                buffer.displacements_cm[half].copy_from_slice(&packed[start..start + node_count]);
+                let start = 2 * plane + b * node_count;
+                buffer.steps_cm.copy_from_slice(&packed[start..start + node_count]);
+            }
+        }
+        for (b, (state, buffer)) in states.iter_mut().zip(&buffers).enumerate() {
+            if failures[b].is_some() {
+                continue;
+            }
+            let half = controls[b].parity as usize;
+            let rest = &tissue.rest_positions_cm;
+            state.positions_cm = buffer.displacements_cm[half]
+                .iter()
+                .zip(rest)
+                .map(|(d, r)| [r[0] + d[0], r[1] + d[1], r[2] + d[2]])
+                .collect();
+            state.steps_cm = buffer.steps_cm.iter().map(|p| [p[0], p[1], p[2]]).collect();
+        }
+        Ok(histories
+            .into_iter()
+            .zip(steps)
+            .zip(residuals)
+            .zip(failures)
+            .map(|(((energy_history_n_cm, steps), residual_history_n), failure)| match failure {
+                Some(error) => Err(error),
+                None => Ok(SettleReport {
+                    steps,
+                    max_residual_n: residual_history_n.last().copied().unwrap_or(0.0),
+                    energy_history_n_cm,
+                    residual_history_n,
+                    relaxation,
+                }),
+            })
+            .collect())
+    }
+}
+
+fn initial_buffers(tissue: &Tissue, state: &TissueState, drive: &Drive) -> SimulationBuffers {
+    let n = tissue.surface_count();
+    let rest = &tissue.rest_positions_cm;
+    let offset = |p: [f32; 3], i: usize| [p[0] - rest[i][0], p[1] - rest[i][1], p[2] - rest[i][2], 0.0];
+    let mut displacements: Vec<[f32; 4]> = state.positions_cm.iter().enumerate().map(|(i, &p)| offset(p, i)).collect();
+    // Skull nodes are where the drive puts them.
+    for (i, displacement) in displacements.iter_mut().enumerate().skip(2 * n) {
+        *displacement = offset(drive.rest_target_cm[i], i);
+    }
+    let mut loads = Vec::with_capacity(3 * tissue.node_count());
+    for i in 0..tissue.node_count() {
+        let [fx, fy, fz] = drive.applied_force_n[i];
+        let [nx, ny, nz] = drive.skull_normal[i];
+        loads.extend([[fx, fy, fz, 0.0], offset(drive.rest_target_cm[i], i), [nx, ny, nz, 0.0]]);
+    }
+    SimulationBuffers {
+        displacements_cm: [displacements.clone(), displacements],
+        steps_cm: state.steps_cm.iter().map(|p| [p[0], p[1], p[2], 0.0]).collect(),
+        loads,
+        sums: cpu::settle::NodeSums::new(tissue.node_count()),
+    }
+}
