@@ -1,0 +1,77 @@
+//! Warm starts of the tissue solver on the default face, driven by its muscles and jaw: what
+//! needs the `face` crate (the tissue crate's own tests are in `crates/tissue/tests/`).
+
+use tissue::{Solver, Tissue, TissueState};
+
+fn cpu(tissue: &std::sync::Arc<Tissue>) -> Solver {
+    Solver::new(tissue.clone(), gpu::Backend::Cpu)
+}
+
+fn max_relative_difference(a: &TissueState, b: &TissueState) -> f32 {
+    a.positions_cm
+        .iter()
+        .zip(&b.positions_cm)
+        .map(|(p, q)| {
+            let difference = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+            let size = (q[0].powi(2) + q[1].powi(2) + q[2].powi(2)).sqrt().max(1.0);
+            difference / size
+        })
+        .fold(0.0, f32::max)
+}
+
+/// Two consecutive muscle vectors of a long estimate (39 contractions, then the jaw).
+#[rustfmt::skip]
+const FRAME_1705: [f32; 40] = [
+    0.10140498, 0.11397726, 0.29748642, 0.09662394, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.35586736, 0.10716007,
+    0.30578092, 0.14666624, 0.0, 0.0, 0.24359891, 0.06379394, 0.52678424, 0.2608765,
+    0.07673402, 0.0, 0.22576615, 0.0, 0.056058437, 0.0938397, 0.0709577, 0.36200938,
+    0.60181177, 1.0, 0.6692288, 0.0, 0.009146851, 0.0, 0.0, 0.58622193,
+];
+#[rustfmt::skip]
+const FRAME_1706: [f32; 40] = [
+    0.1356036, 0.108922355, 0.28408092, 0.06354648, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.35764793, 0.0,
+    0.2363495, 0.11927035, 0.0, 0.0, 0.2185633, 0.031220743, 0.41188833, 0.103172034,
+    0.1504321, 0.0, 0.07894818, 0.0, 0.14420241, 0.09166755, 0.14679973, 0.322505,
+    0.4025843, 0.857973, 0.46708164, 0.0, 0.0, 0.0, 0.03481437, 0.59629345,
+];
+
+/// A warm start between two consecutive frames of a long estimate (a synthetic sequence,
+/// frame 1706: the jaw opens a little further, the lips relax) is not taken for a diverging
+/// solve and reaches the face a start from rest reaches. The divergence check watches the
+/// energy, so the energy must be the whole potential the steps descend, the share of the
+/// springs and prisms anchored on the skull included: without it, this settle's energy rose
+/// from -0.003 to 0.02 N·cm while it converged.
+#[test]
+fn a_warm_start_as_the_jaw_opens_further_settles_to_the_face_a_cold_start_reaches() {
+    let face = muscle_face::default_face().unwrap();
+    let vector = |v: &[f32; 40]| face::MuscleVector { contractions: v[..39].to_vec(), jaw: v[39] };
+    let (before, after) = (vector(&FRAME_1705), vector(&FRAME_1706));
+    let mut solver = cpu(&face.tissue);
+    let mut warm = TissueState::at_rest(&face.tissue);
+    solver.settle(&mut warm, &face.drive(&before)).expect("the first frame settles from rest");
+    solver.settle(&mut warm, &face.drive(&after)).expect("the next frame settles from the first");
+    let mut cold = TissueState::at_rest(&face.tissue);
+    solver.settle(&mut cold, &face.drive(&after)).expect("the next frame settles from rest");
+    assert!(max_relative_difference(&warm, &cold) < 1e-3, "{}", max_relative_difference(&warm, &cold));
+}
+
+#[test]
+fn a_warm_start_carried_by_the_jaw_reaches_the_same_face_in_fewer_steps() {
+    let face = muscle_face::default_face().unwrap();
+    let mut solver = cpu(&face.tissue);
+    let nearly_closed = face::MuscleVector { jaw: 0.1, ..face::MuscleVector::neutral(&face.layout) };
+    let (before, after) = (nearly_closed.clone(), face::MuscleVector { jaw: 0.4, ..nearly_closed });
+    let (from, to) = (face.drive(&before), face.drive(&after));
+    let mut settled = face.start_state(&from);
+    solver.settle(&mut settled, &from).expect("the closed jaw settles");
+    let mut carried = face.carried_state(&settled, &from, &to);
+    let carried_steps = solver.settle(&mut carried, &to).expect("settles from the carried state").steps;
+    let mut left = settled.clone();
+    let left_steps = solver.settle(&mut left, &to).expect("settles from the state left where it was").steps;
+    let mut cold = face.start_state(&to);
+    solver.settle(&mut cold, &to).expect("settles from rest");
+    assert!(max_relative_difference(&carried, &cold) < 1e-3, "{}", max_relative_difference(&carried, &cold));
+    assert!(carried_steps < left_steps, "carried {carried_steps} steps, left {left_steps}");
+}
