@@ -7,18 +7,6 @@ fn cpu(tissue: &std::sync::Arc<Tissue>) -> Solver {
     Solver::new(tissue.clone(), gpu::Backend::Cpu)
 }
 
-fn max_relative_difference(a: &TissueState, b: &TissueState) -> f32 {
-    a.positions_cm
-        .iter()
-        .zip(&b.positions_cm)
-        .map(|(p, q)| {
-            let difference = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
-            let size = (q[0].powi(2) + q[1].powi(2) + q[2].powi(2)).sqrt().max(1.0);
-            difference / size
-        })
-        .fold(0.0, f32::max)
-}
-
 /// Two consecutive muscle vectors of a long estimate (39 contractions, then the jaw).
 #[rustfmt::skip]
 const FRAME_1705: [f32; 40] = [
@@ -54,7 +42,7 @@ fn a_warm_start_as_the_jaw_opens_further_settles_to_the_face_a_cold_start_reache
     solver.settle(&mut warm, &face.drive(&after)).expect("the next frame settles from the first");
     let mut cold = TissueState::at_rest(&face.tissue);
     solver.settle(&mut cold, &face.drive(&after)).expect("the next frame settles from rest");
-    assert!(max_relative_difference(&warm, &cold) < 1e-3, "{}", max_relative_difference(&warm, &cold));
+    assert!(warm.max_relative_distance(&cold) < 1e-3, "{}", warm.max_relative_distance(&cold));
 }
 
 #[test]
@@ -72,6 +60,6 @@ fn a_warm_start_carried_by_the_jaw_reaches_the_same_face_in_fewer_steps() {
     let left_steps = solver.settle(&mut left, &to).expect("settles from the state left where it was").steps;
     let mut cold = face.start_state(&to);
     solver.settle(&mut cold, &to).expect("settles from rest");
-    assert!(max_relative_difference(&carried, &cold) < 1e-3, "{}", max_relative_difference(&carried, &cold));
+    assert!(carried.max_relative_distance(&cold) < 1e-3, "{}", carried.max_relative_distance(&cold));
     assert!(carried_steps < left_steps, "carried {carried_steps} steps, left {left_steps}");
 }

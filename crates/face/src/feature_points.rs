@@ -298,39 +298,29 @@ impl FeaturePoints {
                     report_correlation = report_correlation.max(correlation(chosen[i].0, chosen[k].0));
                 }
             }
-            match region {
-                Region::Mouth => {
-                    for (k, (v, why)) in chosen.into_iter().enumerate() {
-                        points.push(FeaturePoint {
-                            name: format!("M{}", k + 1),
-                            vertex: v as u32,
-                            region,
-                            chosen_for: why,
-                        });
-                    }
-                }
+            // The mouth's points are its own; a forehead's are chosen on the left and
+            // mirrored to the right.
+            let (prefix, mirrored) = match region {
+                Region::Mouth => ("M", Vec::new()),
                 _ => {
-                    let right: Vec<FeaturePoint> = chosen
-                        .iter()
-                        .enumerate()
-                        .map(|(k, (v, why))| FeaturePoint {
-                            name: format!("RF{}", k + 1),
-                            vertex: mirror[*v],
-                            region: Region::RightForehead,
-                            chosen_for: why.strip_suffix("_left").map_or(why.clone(), |b| format!("{b}_right")),
-                        })
-                        .collect();
-                    for (k, (v, why)) in chosen.into_iter().enumerate() {
-                        points.push(FeaturePoint {
-                            name: format!("LF{}", k + 1),
-                            vertex: v as u32,
-                            region,
-                            chosen_for: why,
-                        });
-                    }
-                    points.extend(right);
+                    let right = chosen.iter().enumerate().map(|(k, (v, why))| FeaturePoint {
+                        name: format!("RF{}", k + 1),
+                        vertex: mirror[*v],
+                        region: Region::RightForehead,
+                        chosen_for: why.strip_suffix("_left").map_or(why.clone(), |b| format!("{b}_right")),
+                    });
+                    ("LF", right.collect())
                 }
+            };
+            for (k, (v, why)) in chosen.into_iter().enumerate() {
+                points.push(FeaturePoint {
+                    name: format!("{prefix}{}", k + 1),
+                    vertex: v as u32,
+                    region,
+                    chosen_for: why,
+                });
             }
+            points.extend(mirrored);
         }
         let peak_displacement_px = actions
             .iter()

@@ -74,6 +74,20 @@ impl TissueState {
     pub fn surface_cm<'a>(&'a self, tissue: &Tissue) -> &'a [[f32; 3]] {
         &self.positions_cm[..tissue.surface_count()]
     }
+
+    /// How far apart two states of one tissue are: the largest distance between a node's
+    /// positions, relative to the node's distance from the origin in `reference` (at least
+    /// 1 cm, so nodes near the origin are measured in cm).
+    pub fn max_relative_distance(&self, reference: &TissueState) -> f32 {
+        self.positions_cm
+            .iter()
+            .zip(&reference.positions_cm)
+            .map(|(p, q)| {
+                let (p, q) = (glam::Vec3::from(*p), glam::Vec3::from(*q));
+                p.distance(q) / q.length().max(1.0)
+            })
+            .fold(0.0, f32::max)
+    }
 }
 
 /// The outcome of a settle.

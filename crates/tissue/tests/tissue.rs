@@ -49,18 +49,6 @@ fn displacements_apart_cm(tissue: &Tissue, reference: &TissueState, other: &Tiss
     (largest, worst)
 }
 
-fn max_relative_difference(a: &TissueState, b: &TissueState) -> f32 {
-    a.positions_cm
-        .iter()
-        .zip(&b.positions_cm)
-        .map(|(p, q)| {
-            let difference = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
-            let size = (q[0].powi(2) + q[1].powi(2) + q[2].powi(2)).sqrt().max(1.0);
-            difference / size
-        })
-        .fold(0.0, f32::max)
-}
-
 #[test]
 fn the_canonical_face_has_three_nodes_per_vertex_and_two_prisms_per_triangle() {
     let tissue = face();
@@ -141,7 +129,7 @@ fn a_warm_start_from_a_nearby_equilibrium_takes_fewer_steps() {
         warm_report.residual_history_n,
         cold_report.residual_history_n
     );
-    assert!(max_relative_difference(&warm, &from_rest) < 1e-4);
+    assert!(warm.max_relative_distance(&from_rest) < 1e-4);
 }
 
 #[test]
@@ -254,7 +242,7 @@ fn gpu_and_cpu_backends_settle_to_the_same_positions() {
     let mut gpu_solver = Solver::new(tissue.clone(), gpu::Backend::Gpu(context));
     let gpu_reports = gpu_solver.settle_batch(&mut on_gpu, &drives).expect("gpu settles");
     for k in 0..drives.len() {
-        let relative = max_relative_difference(&on_gpu[k], &on_cpu[k]);
+        let relative = on_gpu[k].max_relative_distance(&on_cpu[k]);
         assert!(relative <= 1e-4, "simulation {k}: relative difference {relative:e}");
         // Displacements, not only positions, agree: within 1 % of the largest one.
         let (largest, worst) = displacements_apart_cm(&tissue, &on_cpu[k], &on_gpu[k]);
