@@ -2,25 +2,23 @@
 //! through another camera pose and a head that moves, estimated back into muscles.
 
 use glam::{Mat2, Vec2};
-use muscle_face::estimate::{EstimateError, FrameResult, INTERPOLATION_RADIUS_CM, Model, Sequence};
+use muscle_face::estimate::{EstimateError, EstimateParams, FrameResult, Model, Sequence};
 use muscle_face::fitting::Affine2;
 use muscle_face::tracks::IBUG68_TO_MEDIAPIPE;
 use std::collections::BTreeMap;
 
 struct Fixture {
-    face: face::Face,
-    features: face::FeaturePoints,
-    estimator: muscle_face::networks::Estimator,
+    model: Model,
+    face: std::sync::Arc<face::Face>,
+    features: std::sync::Arc<face::FeaturePoints>,
     camera: render::Camera,
     presets: face::Presets,
 }
 
 fn fixture() -> Fixture {
-    let face = muscle_face::default_face().unwrap();
-    let features = muscle_face::default_feature_points(&face).unwrap();
-    let estimator = muscle_face::load_estimator(&face, &features).unwrap();
-    let presets = muscle_face::default_presets(&face).unwrap();
-    Fixture { face, features, estimator, camera: muscle_face::default_camera().unwrap(), presets }
+    let model = muscle_face::default_model().unwrap();
+    let presets = muscle_face::default_presets(&model.face).unwrap();
+    Fixture { face: model.face.clone(), features: model.features.clone(), camera: model.camera, presets, model }
 }
 
 /// Every vertex of each settled muscle vector, through the model camera and then `view`.
@@ -84,15 +82,15 @@ fn unseen_blend(f: &Fixture, strengths: &[f32]) -> (Vec<face::MuscleVector>, Vec
 
 /// `frames` estimated from the first, refined or as the networks give it.
 fn run(f: &Fixture, frames: &[BTreeMap<u32, [f32; 2]>], refine: bool) -> Vec<FrameResult> {
-    let model = Model { face: &f.face, features: &f.features, estimator: &f.estimator, camera: &f.camera };
     let solver = tissue::Solver::new(f.face.tissue.clone(), gpu::Backend::Cpu);
-    let sequence = Sequence::start(model, solver, 0, &frames[0], None).unwrap();
+    let params =
+        if refine { EstimateParams::default() } else { EstimateParams { refinement: None, ..Default::default() } };
+    let mut sequence = Sequence::start(f.model.clone(), solver, 0, &frames[0], &params).unwrap();
     assert!(
         sequence.fit().affine_residual_px < 0.05,
         "an affine view of the model fits exactly: {:?}",
         sequence.fit().affine_residual_px
     );
-    let mut sequence = if refine { sequence } else { sequence.network_only() };
     frames.iter().enumerate().map(|(k, points)| sequence.frame(k, points, k as f32 / 30.0).unwrap()).collect()
 }
 
@@ -180,7 +178,7 @@ fn a_face_further_from_the_camera_gives_the_same_muscles_and_proportionally_smal
 }
 
 /// A feature point the input does not measure on the neutral frame moves with the measured
-/// vertices within `INTERPOLATION_RADIUS_CM` of it, so OpenFace's 68 landmarks, which hold
+/// vertices within `EstimateParams::interpolation_radius_cm` of it, so OpenFace's 68 landmarks, which hold
 /// only 11 of the 42 feature points, are enough. Points with no measured vertex in reach are
 /// uncovered; more than a tenth of them and the neutral frame is refused with the counts.
 #[test]
@@ -188,8 +186,8 @@ fn unmeasured_feature_points_are_interpolated_or_the_neutral_frame_is_refused_wi
     let f = fixture();
     let dense = tracks(&f, &[face::MuscleVector::neutral(&f.face.layout)], &[Affine2::IDENTITY]).remove(0);
     let start = |points: &BTreeMap<u32, [f32; 2]>| {
-        let model = Model { face: &f.face, features: &f.features, estimator: &f.estimator, camera: &f.camera };
-        Sequence::start(model, tissue::Solver::new(f.face.tissue.clone(), gpu::Backend::Cpu), 0, points, None)
+        let solver = tissue::Solver::new(f.face.tissue.clone(), gpu::Backend::Cpu);
+        Sequence::start(f.model.clone(), solver, 0, points, &EstimateParams::default())
     };
 
     let openface: BTreeMap<u32, [f32; 2]> = IBUG68_TO_MEDIAPIPE.iter().map(|&v| (v, dense[&v])).collect();
@@ -204,7 +202,8 @@ fn unmeasured_feature_points_are_interpolated_or_the_neutral_frame_is_refused_wi
         dense.iter().filter(|&(&v, _)| rest[v as usize][1] < rest[1][1] - 1.0).map(|(&v, &p)| (v, p)).collect();
     let in_reach = |v: u32| {
         lower.keys().any(|&u| {
-            glam::Vec3::from(rest[u as usize]).distance(glam::Vec3::from(rest[v as usize])) <= INTERPOLATION_RADIUS_CM
+            glam::Vec3::from(rest[u as usize]).distance(glam::Vec3::from(rest[v as usize]))
+                <= EstimateParams::default().interpolation_radius_cm
         })
     };
     let mut needed: Vec<u32> = f.features.points.iter().map(|p| p.vertex).collect();
@@ -223,11 +222,11 @@ fn unmeasured_feature_points_are_interpolated_or_the_neutral_frame_is_refused_wi
 #[test]
 fn the_shipped_networks_are_wired_to_the_shipped_layout_and_feature_points() {
     let f = fixture();
-    assert_eq!(f.estimator.networks.len(), 3);
-    let inputs: Vec<usize> = f.estimator.networks.iter().map(|n| n.network.input_count()).collect();
+    assert_eq!(f.model.estimator.networks.len(), 3);
+    let inputs: Vec<usize> = f.model.estimator.networks.iter().map(|n| n.network.input_count()).collect();
     assert_eq!(inputs, vec![16, 16, 52], "the paper's input sizes");
     // A network trained for another region is refused.
-    let forehead = f.estimator.networks[0].network.clone();
+    let forehead = f.model.estimator.networks[0].network.clone();
     let error =
         muscle_face::networks::RegionNetwork::wire(&f.face, &f.features, face::Region::Mouth, forehead, "x.json")
             .unwrap_err();

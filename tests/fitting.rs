@@ -1,7 +1,7 @@
 //! Fitting the face to a person and removing head motion.
 
 use glam::{Mat2, Mat3, Vec2, Vec3};
-use muscle_face::fitting::{Affine2, AffineCamera, HeadMotion, STABLE_VERTICES, fit_similarity};
+use muscle_face::fitting::{Affine2, AffineCamera, HeadMotion, POSE_PRIOR_WEIGHT, STABLE_VERTICES, fit_similarity};
 
 fn points() -> Vec<Vec2> {
     (0..12).map(|k| Vec2::new((k * 37 % 11) as f32 * 10.0, (k * 53 % 7) as f32 * 13.0)).collect()
@@ -92,7 +92,7 @@ fn a_turned_head_shows_no_expression_once_its_motion_is_removed() {
     let stable_cm: Vec<Vec3> = stable.iter().map(|&v| face[v]).collect();
     let pick = |image: &[Vec2]| -> Vec<Vec2> { stable.iter().map(|&v| image[v]).collect() };
     let neutral_pose = AffineCamera::fit(&stable_cm, &pick(&neutral), None).unwrap();
-    let frame_pose = AffineCamera::fit(&stable_cm, &pick(&frame), Some(&neutral_pose)).unwrap();
+    let frame_pose = AffineCamera::fit(&stable_cm, &pick(&frame), Some((&neutral_pose, POSE_PRIOR_WEIGHT))).unwrap();
     let motion = HeadMotion::new(neutral_pose, frame_pose);
     let worst_px = (0..face.len())
         .map(|v| motion.neutral_image_point(face[v], neutral[v], frame[v]).distance(neutral[v]))
@@ -121,7 +121,7 @@ fn an_expression_seen_in_a_turned_head_is_carried_into_the_neutral_view() {
     let frame_pose = AffineCamera::fit(
         &stable_cm,
         &stable_cm.iter().map(|&x| camera.apply(turn * x)).collect::<Vec<_>>(),
-        Some(&neutral_pose),
+        Some((&neutral_pose, POSE_PRIOR_WEIGHT)),
     )
     .unwrap();
     let motion = HeadMotion::new(neutral_pose, frame_pose);

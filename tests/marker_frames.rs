@@ -13,10 +13,8 @@ fn sample_frame(k: usize) -> RgbImage {
 }
 
 fn tracking() -> MarkerTracking {
-    let face = muscle_face::default_face().unwrap();
-    let features = muscle_face::default_feature_points(&face).unwrap();
-    let camera = muscle_face::default_camera().unwrap();
-    MarkerTracking::new(&face, &features, &camera)
+    let model = muscle_face::default_model().unwrap();
+    MarkerTracking::new(&model, &muscle_face::estimate::EstimateParams::default())
 }
 
 /// The markers of `image` at its working size, in the image's own pixels.

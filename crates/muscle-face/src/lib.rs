@@ -1,8 +1,9 @@
-//! The muscle face model as an application: where the shipped assets are, the default face,
-//! and the pipelines the binaries run.
+//! The muscle face model as an application: the shipped assets, the default face and model,
+//! and the pipelines that the command-line tools and the Muscle Editor run.
 //!
-//! Architecture invariant: this is the only crate (with its binaries) that reads or writes
-//! files; the crates under `crates/` take and return plain data.
+//! Architecture invariant: this crate and the programs above it (the command-line tools in
+//! the root package, the editor) are the only ones that read or write files; the crates it
+//! builds on take and return plain data.
 
 use anyhow::Context;
 use assets::Assets;
@@ -71,11 +72,27 @@ pub fn load_estimator(face: &face::Face, features: &face::FeaturePoints) -> anyh
     }
     Ok(networks::Estimator { networks: list })
 }
+
+/// The default face with its feature points, the shipped networks and the model camera:
+/// everything estimation runs on.
+pub fn default_model() -> anyhow::Result<estimate::Model> {
+    let face = default_face()?;
+    let features = default_feature_points(&face)?;
+    let estimator = load_estimator(&face, &features)?;
+    Ok(estimate::Model {
+        face: Arc::new(face),
+        features: Arc::new(features),
+        estimator: Arc::new(estimator),
+        camera: default_camera()?,
+    })
+}
+
 pub mod assets;
 pub mod estimate;
 pub mod fitting;
 pub mod frames;
 pub mod output;
+pub mod pipeline;
 pub mod refine;
 pub mod synthetic;
 pub mod tracks;

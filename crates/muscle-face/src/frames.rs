@@ -207,6 +207,8 @@ pub const MARKER_REFERENCE_SIZE_PX: [u32; 2] = [640, 480];
 pub struct MarkerTracking {
     tracking: Option<(markers::Tracker, markers::Detector)>,
     model_feature_px: Vec<(u32, Vec2)>,
+    /// How many markers a frame may lack (as many as feature points estimation may lack).
+    allowed_missing: usize,
     /// The markers of the neutral frame (px), by vertex.
     neutral_px: Vec<(u32, Vec2)>,
     /// The neutral frame's size over [`MARKER_REFERENCE_SIZE_PX`] (the square root of the
@@ -218,11 +220,19 @@ pub struct MarkerTracking {
 
 impl MarkerTracking {
     /// Ready for the neutral frame of `face` seen through the model camera.
-    pub fn new(face: &face::Face, features: &face::FeaturePoints, camera: &render::Camera) -> Self {
-        let model_px = crate::fitting::rest_face_px(face, camera);
-        let model_feature_px =
-            features.points.iter().filter_map(|p| Some((p.vertex, model_px[p.vertex as usize]?))).collect();
-        Self { tracking: None, model_feature_px, neutral_px: Vec::new(), frame_scale: 1.0, reacquisitions: 0 }
+    pub fn new(model: &crate::estimate::Model, params: &crate::estimate::EstimateParams) -> Self {
+        let model_px = crate::fitting::rest_face_px(&model.face, &model.camera);
+        let model_feature_px: Vec<(u32, Vec2)> =
+            model.features.points.iter().filter_map(|p| Some((p.vertex, model_px[p.vertex as usize]?))).collect();
+        let allowed_missing = params.max_uncovered(model_feature_px.len());
+        Self {
+            tracking: None,
+            model_feature_px,
+            allowed_missing,
+            neutral_px: Vec::new(),
+            frame_scale: 1.0,
+            reacquisitions: 0,
+        }
     }
 
     /// The markers of the next frame, by vertex (the first call takes the neutral frame).
@@ -235,8 +245,8 @@ impl MarkerTracking {
                 let params = markers::TrackerParams::default().scaled(factor);
                 let mut detector = markers::Detector::new(params.detector)?;
                 let detections = detector.detect(view);
-                let expected =
-                    associate_neutral(&self.model_feature_px, &detections, factor).context("the neutral frame")?;
+                let expected = associate_neutral(&self.model_feature_px, &detections, factor, self.allowed_missing)
+                    .context("the neutral frame")?;
                 self.frame_scale = factor;
                 self.neutral_px = expected.iter().map(|m| (m.id, Vec2::from(m.position_px))).collect();
                 self.tracking.insert((markers::Tracker::new(params, &expected)?, detector))
@@ -245,8 +255,7 @@ impl MarkerTracking {
         let detections = detector.detect(view);
         let mut tracked = tracker.update(&detections);
         let found = tracked.positions_px.iter().flatten().count();
-        let allowed_missing = crate::estimate::max_uncovered(self.model_feature_px.len());
-        if found + allowed_missing < self.model_feature_px.len()
+        if found + self.allowed_missing < self.model_feature_px.len()
             && detections.len() > found
             && let Some((association, guess)) = association_rounds(&self.neutral_px, &detections, self.frame_scale)
             && association.positions_px.iter().flatten().count() > found
@@ -309,15 +318,14 @@ fn association_rounds(
 }
 
 /// Matches the neutral frame's markers to the feature points (see [`association_rounds`]);
-/// fails, saying how many were found, when more than
-/// [`crate::estimate::MAX_MISSING_FEATURE_FRACTION`] of them lack a marker.
+/// fails, saying how many were found, when more than `allowed_missing` of them lack a marker.
 pub fn associate_neutral(
     model: &[(u32, Vec2)],
     detections: &[markers::Detection],
     gate_scale: f32,
+    allowed_missing: usize,
 ) -> Result<Vec<markers::ExpectedMarker>> {
     let expected_count = model.len();
-    let allowed_missing = crate::estimate::max_uncovered(expected_count);
     if detections.len() + allowed_missing < expected_count {
         bail!(
             "too few markers: found {} markers, the placement chart has {expected_count} (see `cargo run --release --bin render -- --placement-chart`)",

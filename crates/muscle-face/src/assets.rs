@@ -37,7 +37,7 @@ pub fn network(region: face::Region) -> String {
 
 macro_rules! built_in {
     ($($path:literal),* $(,)?) => {
-        &[$(($path, include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/", $path)) as &[u8])),*]
+        &[$(($path, include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/", $path)) as &[u8])),*]
     };
 }
 
@@ -124,7 +124,9 @@ impl Assets {
 /// `assets/` of the source checkout this binary was built from (it may be gone since): where
 /// the samples and the other files that are not built in live.
 pub fn checkout_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets")
+    // This crate lives in `crates/muscle-face/` of the checkout.
+    let checkout = Path::new(env!("CARGO_MANIFEST_DIR")).ancestors().nth(2).expect("crates/muscle-face has a root");
+    checkout.join("assets")
 }
 
 /// The folder that `train` and `feature_points` write assets into: `MUSCLE_FACE_ASSETS`, or

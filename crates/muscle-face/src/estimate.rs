@@ -8,41 +8,138 @@
 //! project the regenerated skin through the model camera and the neutral fit, put the head
 //! motion back, and measure the distance to what was seen at the feature points.
 
-use crate::fitting::{Affine2, AffineCamera, HeadMotion, STABLE_VERTICES, fit_similarity};
+use crate::fitting::{Affine2, AffineCamera, HeadMotion, POSE_PRIOR_WEIGHT, STABLE_VERTICES, fit_similarity};
 use crate::networks::Estimator;
 use crate::normalise::{AxesError, FaceAxes};
-use crate::refine::Refinement;
+use crate::refine::{RefineParams, Refinement};
 use face::{Face, FeaturePoints, LinearResponse, MuscleVector};
 use glam::{Vec2, Vec3};
 use render::Camera;
 use std::collections::BTreeMap;
+use std::sync::Arc;
 use tissue::{Drive, SolveError, Solver, TissueState};
 
-/// At most this fraction of the feature points may be uncovered on the neutral frame: neither
-/// measured nor with a measured vertex within [`INTERPOLATION_RADIUS_CM`] (two markers merged
-/// into one, a point outside the image). An uncovered point counts as not moving, which costs
-/// accuracy in its region.
-pub const MAX_MISSING_FEATURE_FRACTION: f32 = 0.1;
+/// Everything estimation is tuned by, with the values it was measured with
+/// ([`EstimateParams::default`]). The CLI, the open test and the editor all estimate through
+/// one of these.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EstimateParams {
+    /// The input frame that shows the neutral face.
+    pub neutral_frame: usize,
+    /// Frames per second of the input: each frame's time, for the smoothing filter and the
+    /// report.
+    pub fps: f32,
+    /// Smooth the muscle curves with a One-Euro filter.
+    pub smoothing: Option<OneEuroParams>,
+    /// Refine the networks' estimate against the measured points (see [`crate::refine`]);
+    /// `None` takes it as it is, as the paper does (faster, about twice the error).
+    pub refinement: Option<RefineParams>,
+    /// Frames estimated together: their tissue settles run as one batch over the threads.
+    /// Results depend a little on it (see [`Sequence::frames`]).
+    pub frames_per_batch: usize,
+    /// At most this fraction of the feature points may be uncovered on a frame: neither
+    /// measured nor with a measured vertex within `interpolation_radius_cm` (two markers
+    /// merged into one, a point outside the image). An uncovered point counts as not moving,
+    /// which costs accuracy in its region. Marker tracking allows as many markers missing.
+    pub max_missing_feature_fraction: f32,
+    /// A feature point that a frame does not measure (sparse landmarks such as OpenFace's 68,
+    /// a hidden marker) moves as the inverse-square-distance mean of the nearest
+    /// `interpolation_neighbours` measured vertices within this distance on the rest face
+    /// (cm): far enough to reach the upper forehead from the brows.
+    pub interpolation_radius_cm: f32,
+    /// See `interpolation_radius_cm`.
+    pub interpolation_neighbours: usize,
+    /// Fewer stable points than this and the head pose is fitted on every point.
+    pub min_stable_points: usize,
+    /// The head pose is fitted to the rest face moved this share of the way to the last
+    /// regenerated face. Fitted to the rest face, what an expression still moves of the points
+    /// the fit uses (with markers only: every point) is taken for head motion; fitted to the
+    /// whole regenerated face, pose and expression feed each other and can settle on a wrong
+    /// pair over a long sequence. Measured on the open test and a 2,005-frame marker sequence
+    /// (mean error, px): share 0 gives 1.00 and 1.05, 0.7 gives 0.88 and 0.93, 0.9 gives 0.82
+    /// and 1.13, and 1 gives 0.82 and 2.03.
+    pub pose_shape_share: f32,
+    /// Weight of the neutral frame's pose in a frame's pose fit, relative to the data's (see
+    /// [`POSE_PRIOR_WEIGHT`]).
+    pub pose_prior_weight: f64,
+}
 
-/// A feature point that a frame does not measure (sparse landmarks such as OpenFace's 68, a
-/// hidden marker) moves as the inverse-square-distance mean of the nearest
-/// [`INTERPOLATION_NEIGHBOURS`] measured vertices within this distance on the rest face (cm):
-/// far enough to reach the upper forehead from the brows.
-pub const INTERPOLATION_RADIUS_CM: f32 = 3.0;
-/// See [`INTERPOLATION_RADIUS_CM`].
-pub const INTERPOLATION_NEIGHBOURS: usize = 4;
+impl Default for EstimateParams {
+    fn default() -> Self {
+        Self {
+            neutral_frame: 0,
+            fps: 30.0,
+            smoothing: None,
+            refinement: Some(RefineParams::default()),
+            frames_per_batch: 16,
+            max_missing_feature_fraction: 0.1,
+            interpolation_radius_cm: 3.0,
+            interpolation_neighbours: 4,
+            min_stable_points: 6,
+            pose_shape_share: 0.7,
+            pose_prior_weight: POSE_PRIOR_WEIGHT,
+        }
+    }
+}
 
-/// Fewer stable points than this and the head pose is fitted on every point.
-pub const MIN_STABLE_POINTS: usize = 6;
+impl EstimateParams {
+    /// Fails naming the first parameter out of its range.
+    pub fn validate(&self) -> Result<(), ParamsError> {
+        let check = |ok: bool, name: &'static str, range: &'static str| {
+            if ok { Ok(()) } else { Err(ParamsError { name, range }) }
+        };
+        check(self.fps.is_finite() && self.fps > 0.0, "fps", "above 0")?;
+        check(self.frames_per_batch >= 1, "frames_per_batch", "at least 1")?;
+        check(
+            (0.0..1.0).contains(&self.max_missing_feature_fraction),
+            "max_missing_feature_fraction",
+            "from 0 to below 1",
+        )?;
+        check(
+            self.interpolation_radius_cm.is_finite() && self.interpolation_radius_cm >= 0.0,
+            "interpolation_radius_cm",
+            "0 or above",
+        )?;
+        check(self.interpolation_neighbours >= 1, "interpolation_neighbours", "at least 1")?;
+        check(self.min_stable_points >= 4, "min_stable_points", "at least 4 (a pose has 8 unknowns)")?;
+        check((0.0..=1.0).contains(&self.pose_shape_share), "pose_shape_share", "from 0 to 1")?;
+        check(self.pose_prior_weight.is_finite() && self.pose_prior_weight > 0.0, "pose_prior_weight", "above 0")?;
+        if let Some(smoothing) = &self.smoothing {
+            let positive = |v: f32| v.is_finite() && v > 0.0;
+            check(
+                positive(smoothing.min_cutoff_hz) && positive(smoothing.derivative_cutoff_hz),
+                "smoothing cut-offs",
+                "above 0",
+            )?;
+            check(smoothing.beta.is_finite() && smoothing.beta >= 0.0, "smoothing beta", "0 or above")?;
+        }
+        if let Some(refinement) = &self.refinement {
+            check(
+                refinement.prior_weight.is_finite() && refinement.prior_weight > 0.0,
+                "refinement prior_weight",
+                "above 0",
+            )?;
+            check((0.0..=1.0).contains(&refinement.secant_retention), "refinement secant_retention", "from 0 to 1")?;
+        }
+        Ok(())
+    }
 
-/// The head pose is fitted to the rest face moved this share of the way to the last
-/// regenerated face. Fitted to the rest face, what an expression still moves of the points
-/// the fit uses (with markers only: every point) is taken for head motion; fitted to the
-/// whole regenerated face, pose and expression feed each other and can settle on a wrong
-/// pair over a long sequence. Measured on the open test and a 2,005-frame marker sequence
-/// (mean error, px): share 0 gives 1.00 and 1.05, 0.7 gives 0.88 and 0.93, 0.9 gives 0.82
-/// and 1.13, and 1 gives 0.82 and 2.03.
-pub const POSE_SHAPE_SHARE: f32 = 0.7;
+    /// How many of `needed` feature points a frame may leave uncovered (see
+    /// `max_missing_feature_fraction`).
+    pub fn max_uncovered(&self, needed: usize) -> usize {
+        (self.max_missing_feature_fraction * needed as f32).floor() as usize
+    }
+}
+
+/// A parameter of [`EstimateParams`] out of its range.
+#[derive(Debug, thiserror::Error)]
+#[error("estimation parameter {name} must be {range}")]
+pub struct ParamsError {
+    /// The parameter.
+    pub name: &'static str,
+    /// Its range, in words.
+    pub range: &'static str,
+}
 
 /// How the model was fitted to the person on the neutral frame.
 #[derive(Clone, Debug)]
@@ -60,7 +157,7 @@ pub struct NeutralFit {
     pub points: usize,
     /// Feature points not found on the neutral frame (vertices).
     pub missing_feature_points: Vec<u32>,
-    /// Of those, the ones interpolated from measured neighbours (see [`INTERPOLATION_RADIUS_CM`]).
+    /// Of those, the ones interpolated from measured neighbours (see [`EstimateParams::interpolation_radius_cm`]).
     pub interpolated_feature_points: Vec<u32>,
 }
 
@@ -127,25 +224,24 @@ pub struct FrameResult {
 }
 
 /// What estimation runs on: the face, its feature points, the networks and the model camera.
-#[derive(Clone, Copy, Debug)]
-pub struct Model<'a> {
+/// Cheap to clone and owned, so a worker thread can hold one.
+#[derive(Clone, Debug)]
+pub struct Model {
     /// The face.
-    pub face: &'a Face,
+    pub face: Arc<Face>,
     /// Its feature points.
-    pub features: &'a FeaturePoints,
+    pub features: Arc<FeaturePoints>,
     /// The region networks.
-    pub estimator: &'a Estimator,
+    pub estimator: Arc<Estimator>,
     /// The camera the networks were trained through.
-    pub camera: &'a Camera,
+    pub camera: Camera,
 }
 
 /// Runs the estimation over a sequence, one frame at a time.
 #[derive(Debug)]
-pub struct Sequence<'a> {
-    face: &'a Face,
-    features: &'a FeaturePoints,
-    estimator: &'a Estimator,
-    camera: &'a Camera,
+pub struct Sequence {
+    model: Model,
+    params: EstimateParams,
     solver: Solver,
     neutral_px: BTreeMap<u32, Vec2>,
     model_neutral_px: Vec<Option<Vec2>>,
@@ -157,13 +253,12 @@ pub struct Sequence<'a> {
     /// image, px, in the refinement's vertex order).
     state: Option<Anchor>,
     refinement: Refinement,
-    refine: bool,
     smoother: Option<OneEuro>,
 }
 
-/// Per feature vertex, the other vertices within [`INTERPOLATION_RADIUS_CM`] on the rest
-/// face, nearest first, with their distances (cm).
-fn feature_neighbours(face: &Face, needed: &[u32]) -> BTreeMap<u32, Vec<(u32, f32)>> {
+/// Per feature vertex, the other vertices within `radius_cm` on the rest face, nearest first,
+/// with their distances (cm).
+fn feature_neighbours(face: &Face, needed: &[u32], radius_cm: f32) -> BTreeMap<u32, Vec<(u32, f32)>> {
     let rest = &face.tissue.surface.positions_cm;
     needed
         .iter()
@@ -173,7 +268,7 @@ fn feature_neighbours(face: &Face, needed: &[u32]) -> BTreeMap<u32, Vec<(u32, f3
                 .zip(rest)
                 .filter(|&(u, _)| u != v)
                 .map(|(u, &p)| (u, at.distance(Vec3::from(p))))
-                .filter(|&(_, d)| d <= INTERPOLATION_RADIUS_CM)
+                .filter(|&(_, d)| d <= radius_cm)
                 .collect();
             near.sort_by(|a, b| a.1.total_cmp(&b.1));
             (v, near)
@@ -181,21 +276,10 @@ fn feature_neighbours(face: &Face, needed: &[u32]) -> BTreeMap<u32, Vec<(u32, f3
         .collect()
 }
 
-/// Whether feature vertex `v` is measured or has a measured vertex within
-/// [`INTERPOLATION_RADIUS_CM`].
+/// Whether feature vertex `v` is measured or has a measured neighbour (see
+/// [`feature_neighbours`]).
 fn is_covered(neighbours: &BTreeMap<u32, Vec<(u32, f32)>>, v: &u32, measured: impl Fn(u32) -> bool) -> bool {
     measured(*v) || neighbours.get(v).is_some_and(|near| near.iter().any(|&(u, _)| measured(u)))
-}
-
-/// How many of `needed` feature points a frame may leave uncovered (see
-/// [`MAX_MISSING_FEATURE_FRACTION`]); marker matching allows as many markers to be missing.
-pub fn max_uncovered(needed: usize) -> usize {
-    (MAX_MISSING_FEATURE_FRACTION * needed as f32).floor() as usize
-}
-
-/// Whether a frame with `uncovered` of `needed` feature points uncovered can be estimated.
-fn enough_covered(uncovered: usize, needed: usize) -> bool {
-    uncovered <= max_uncovered(needed)
 }
 
 /// How well a frame's points cover the feature points.
@@ -205,60 +289,65 @@ pub struct Coverage {
     pub covered: usize,
     /// Feature points the networks read.
     pub needed: usize,
+    /// How many of them a frame may leave uncovered
+    /// ([`EstimateParams::max_missing_feature_fraction`]).
+    pub allowed_uncovered: usize,
 }
 
 impl Coverage {
-    /// Whether the frame can be estimated: at most [`MAX_MISSING_FEATURE_FRACTION`] of the
-    /// feature points uncovered, as on the neutral frame.
+    /// Whether the frame can be estimated: at most `allowed_uncovered` feature points
+    /// uncovered, as on the neutral frame.
     pub fn is_enough(&self) -> bool {
-        enough_covered(self.needed - self.covered, self.needed)
+        self.needed - self.covered <= self.allowed_uncovered
     }
 
     /// The fewest covered points a frame can be estimated with.
     pub fn least_enough(&self) -> usize {
-        self.needed - max_uncovered(self.needed)
+        self.needed - self.allowed_uncovered
     }
 }
 
 /// The head pose of a frame (see [`AffineCamera`]): fitted on the stable points it shows, or,
-/// with fewer than [`MIN_STABLE_POINTS`] of them (markers sit on feature points, which
-/// expressions do move), on every point with the worst-fitting two fifths dropped.
+/// with fewer than [`EstimateParams::min_stable_points`] of them (markers sit on feature
+/// points, which expressions do move), on every point with the worst-fitting two fifths
+/// dropped; pulled toward `prior` with [`EstimateParams::pose_prior_weight`].
 fn fit_head_pose(
     face_cm: &[[f32; 3]],
     points: &BTreeMap<u32, Vec2>,
     prior: Option<&AffineCamera>,
+    params: &EstimateParams,
 ) -> Option<AffineCamera> {
     let pairs = |vertices: &mut dyn Iterator<Item = u32>| -> (Vec<Vec3>, Vec<Vec2>) {
         vertices.filter_map(|v| Some((Vec3::from(*face_cm.get(v as usize)?), *points.get(&v)?))).unzip()
     };
     let (mut from, mut to) = pairs(&mut STABLE_VERTICES.iter().copied());
     let mut drop_fraction = 0.2;
-    if from.len() < MIN_STABLE_POINTS {
+    if from.len() < params.min_stable_points {
         (from, to) = pairs(&mut points.keys().copied());
         drop_fraction = 0.4;
     }
-    AffineCamera::fit_trimmed(&from, &to, drop_fraction, prior)
+    AffineCamera::fit_trimmed(&from, &to, drop_fraction, prior.map(|p| (p, params.pose_prior_weight)))
 }
 
-impl<'a> Sequence<'a> {
-    /// Fits the face to the neutral frame's points.
+impl Sequence {
+    /// Fits the face to the points of the neutral frame, `neutral_frame` of the input.
     pub fn start(
-        model: Model<'a>,
+        model: Model,
         mut solver: Solver,
         neutral_frame: usize,
         neutral: &BTreeMap<u32, [f32; 2]>,
-        smoothing: Option<OneEuroParams>,
+        params: &EstimateParams,
     ) -> Result<Self, EstimateError> {
-        let Model { face, features, estimator, camera } = model;
+        let (face, features, camera) = (&*model.face, &*model.features, &model.camera);
         let neutral_px: BTreeMap<u32, Vec2> = neutral.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect();
         let mut needed: Vec<u32> = features.points.iter().map(|p| p.vertex).collect();
         needed.sort_unstable();
         needed.dedup();
-        let neighbours = feature_neighbours(face, &needed);
+        let neighbours = feature_neighbours(face, &needed, params.interpolation_radius_cm);
         let missing: Vec<u32> = needed.iter().copied().filter(|v| !neutral_px.contains_key(v)).collect();
         let (interpolated, uncovered): (Vec<u32>, Vec<u32>) =
             missing.iter().partition(|v| is_covered(&neighbours, v, |u| neutral_px.contains_key(&u)));
-        if !enough_covered(uncovered.len(), needed.len()) {
+        if uncovered.len() > params.max_uncovered(needed.len()) {
             return Err(EstimateError::TooFewPoints {
                 frame: neutral_frame,
                 found: needed.len() - uncovered.len(),
@@ -296,16 +385,16 @@ impl<'a> Sequence<'a> {
             .collect();
         let axes = FaceAxes::measure(features, &neutral_vec)
             .map_err(|source| EstimateError::Axes { frame: neutral_frame, source })?;
-        let neutral_pose = fit_head_pose(&face.tissue.rest_positions_cm, &neutral_px, None)
+        let neutral_pose = fit_head_pose(&face.tissue.rest_positions_cm, &neutral_px, None, params)
             .ok_or(EstimateError::Degenerate { frame: neutral_frame })?;
         let response = LinearResponse::measure(face, &mut solver)
             .map_err(|source| EstimateError::Solve { frame: neutral_frame, source })?;
-        let refinement = Refinement::new(face, &response, camera, fit.model_to_image.matrix, &needed);
+        let refine_params = params.refinement.unwrap_or_default();
+        let refinement = Refinement::new(face, &response, camera, fit.model_to_image.matrix, &needed, refine_params);
         Ok(Self {
-            face,
-            features,
-            estimator,
-            camera,
+            smoother: params.smoothing.map(OneEuro::new),
+            params: params.clone(),
+            model,
             solver,
             neutral_px,
             model_neutral_px,
@@ -315,16 +404,17 @@ impl<'a> Sequence<'a> {
             neighbours,
             state: None,
             refinement,
-            refine: true,
-            smoother: smoothing.map(OneEuro::new),
         })
     }
 
-    /// Takes the networks' estimate as it is, as the paper does, instead of refining it
-    /// against the measured points (see [`crate::refine`]).
-    pub fn network_only(mut self) -> Self {
-        self.refine = false;
-        self
+    /// The model estimated with.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The parameters estimated with.
+    pub fn params(&self) -> &EstimateParams {
+        &self.params
     }
 
     /// The neutral fit.
@@ -351,7 +441,7 @@ impl<'a> Sequence<'a> {
         let measured = |u: u32| points.contains_key(&u) && self.neutral_px.contains_key(&u);
         let needed = self.neighbours.len();
         let covered = self.neighbours.keys().filter(|v| is_covered(&self.neighbours, v, measured)).count();
-        Coverage { covered, needed }
+        Coverage { covered, needed, allowed_uncovered: self.params.max_uncovered(needed) }
     }
 
     /// The solver's backend.
@@ -383,21 +473,21 @@ impl<'a> Sequence<'a> {
         }
         let previous = self.state.take();
         let anchor = previous.clone().unwrap_or_else(|| Anchor {
-            state: TissueState::at_rest(&self.face.tissue),
-            muscles: MuscleVector::neutral(&self.face.layout),
+            state: TissueState::at_rest(&self.model.face.tissue),
+            muscles: MuscleVector::neutral(&self.model.face.layout),
             features_px: vec![Vec2::ZERO; self.refinement.vertices().len()],
         });
         let pose_shape_cm = self.pose_shape_cm(&anchor.state);
         let prepared: Vec<Prepared> = inputs.iter().map(|input| self.prepare(input, &anchor, &pose_shape_cm)).collect();
-        let drives: Vec<Drive> = prepared.iter().map(|p| self.face.drive(&p.muscles)).collect();
+        let drives: Vec<Drive> = prepared.iter().map(|p| self.model.face.drive(&p.muscles)).collect();
         // Each frame starts where its jaw carries the skin: from the last settled state, or in
         // the first batch from rest.
         let mut states: Vec<TissueState> = match &previous {
             Some(previous) => {
-                let from = self.face.drive(&previous.muscles);
-                drives.iter().map(|d| self.face.carried_state(&previous.state, &from, d)).collect()
+                let from = self.model.face.drive(&previous.muscles);
+                drives.iter().map(|d| self.model.face.carried_state(&previous.state, &from, d)).collect()
             }
-            None => drives.iter().map(|d| self.face.start_state(d)).collect(),
+            None => drives.iter().map(|d| self.model.face.start_state(d)).collect(),
         };
         let reports = match self.solver.settle_batch(&mut states, &drives) {
             Ok(reports) => reports,
@@ -415,7 +505,7 @@ impl<'a> Sequence<'a> {
                 Anchor { state, muscles: p.muscles.clone(), features_px }
             })
             .collect();
-        if self.refine {
+        if self.params.refinement.is_some() {
             let settles: Vec<(&MuscleVector, &[Vec2])> =
                 settled.iter().map(|s| (&s.muscles, s.features_px.as_slice())).collect();
             self.refinement.learn(&anchor.muscles, &anchor.features_px, &settles);
@@ -430,16 +520,17 @@ impl<'a> Sequence<'a> {
         Ok(results)
     }
 
-    /// The shape the head pose is fitted to: the rest face moved [`POSE_SHAPE_SHARE`] of the
-    /// way to `regenerated` (cm).
+    /// The shape the head pose is fitted to: the rest face moved
+    /// [`EstimateParams::pose_shape_share`] of the way to `regenerated` (cm).
     fn pose_shape_cm(&self, regenerated: &TissueState) -> Vec<[f32; 3]> {
-        self.face
+        self.model
+            .face
             .tissue
             .rest_positions_cm
             .iter()
             .zip(&regenerated.positions_cm)
             .map(|(&rest, &now)| {
-                (Vec3::from(rest) + POSE_SHAPE_SHARE * (Vec3::from(now) - Vec3::from(rest))).to_array()
+                (Vec3::from(rest) + self.params.pose_shape_share * (Vec3::from(now) - Vec3::from(rest))).to_array()
             })
             .collect()
     }
@@ -452,7 +543,7 @@ impl<'a> Sequence<'a> {
             .vertices()
             .iter()
             .map(|&v| {
-                let now = self.camera.project(state.positions_cm[v as usize]).map(Vec2::from);
+                let now = self.model.camera.project(state.positions_cm[v as usize]).map(Vec2::from);
                 match (now, self.model_neutral_px[v as usize]) {
                     (Some(now), Some(rest)) => matrix * (now - rest),
                     _ => Vec2::ZERO,
@@ -465,9 +556,10 @@ impl<'a> Sequence<'a> {
     /// `anchor` (see [`crate::refine`]) and smoothed; the pose fitted to `pose_shape_cm`.
     fn prepare(&mut self, input: &FrameInput, anchor: &Anchor, pose_shape_cm: &[[f32; 3]]) -> Prepared {
         let points: BTreeMap<u32, Vec2> = input.points.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect();
-        let pose = fit_head_pose(pose_shape_cm, &points, Some(&self.neutral_pose)).unwrap_or(self.neutral_pose);
+        let pose =
+            fit_head_pose(pose_shape_cm, &points, Some(&self.neutral_pose), &self.params).unwrap_or(self.neutral_pose);
         let head_motion = HeadMotion::new(self.neutral_pose, pose);
-        let rest = &self.face.tissue.rest_positions_cm;
+        let rest = &self.model.face.tissue.rest_positions_cm;
         let measured = |v: u32| -> Option<Vec2> {
             let (&p, &q) = (points.get(&v)?, self.neutral_px.get(&v)?);
             Some(head_motion.neutral_image_point(Vec3::from(rest[v as usize]), q, p) - q)
@@ -475,7 +567,7 @@ impl<'a> Sequence<'a> {
         let interpolated = |v: u32| -> Option<Vec2> {
             let (mut sum, mut weight) = (Vec2::ZERO, 0.0);
             let near = self.neighbours.get(&v)?.iter().filter_map(|&(u, d)| Some((measured(u)?, d)));
-            for (d_px, d_cm) in near.take(INTERPOLATION_NEIGHBOURS) {
+            for (d_px, d_cm) in near.take(self.params.interpolation_neighbours) {
                 let w = 1.0 / (d_cm * d_cm).max(1e-4);
                 sum += w * d_px;
                 weight += w;
@@ -485,8 +577,8 @@ impl<'a> Sequence<'a> {
         // A feature point the frame does not measure (not on the neutral frame, or lost in this
         // one) moves with its measured neighbours.
         let displacement = |v: u32| measured(v).or_else(|| interpolated(v)).unwrap_or(Vec2::ZERO);
-        let network = self.estimator.estimate(self.face, &self.axes, displacement);
-        let mut muscles = if self.refine {
+        let network = self.model.estimator.estimate(&self.model.face, &self.axes, displacement);
+        let mut muscles = if self.params.refinement.is_some() {
             let measured_px: Vec<Vec2> = self.refinement.vertices().iter().map(|&v| displacement(v)).collect();
             self.refinement.refine(&network, &anchor.muscles, &anchor.features_px, &measured_px)
         } else {
@@ -500,19 +592,20 @@ impl<'a> Sequence<'a> {
 
     /// The regenerated face of one frame, in the input image, and its error.
     fn finish(&self, input: &FrameInput, prepared: Prepared, state: &TissueState, solver_steps: u32) -> FrameResult {
-        let rest = &self.face.tissue.rest_positions_cm;
+        let rest = &self.model.face.tissue.rest_positions_cm;
         let regenerated_px: Vec<Option<Vec2>> = state
-            .surface_cm(&self.face.tissue)
+            .surface_cm(&self.model.face.tissue)
             .iter()
             .enumerate()
             .map(|(v, &p)| {
-                let model = Vec2::from(self.camera.project(p)?);
+                let model = Vec2::from(self.model.camera.project(p)?);
                 let offset = self.fit.shape_offsets_px.get(&(v as u32)).copied().unwrap_or(Vec2::ZERO);
                 let at_neutral_px = self.fit.model_to_image.apply(model) + offset;
                 Some(prepared.head_motion.frame_image_point(Vec3::from(rest[v]), at_neutral_px))
             })
             .collect();
         let distances: Vec<f32> = self
+            .model
             .features
             .points
             .iter()

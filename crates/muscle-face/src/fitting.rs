@@ -153,10 +153,10 @@ impl AffineCamera {
         Vec2::new(self.rows_px_per_cm[0].dot(x), self.rows_px_per_cm[1].dot(x)) + self.translation_px
     }
 
-    /// Least-squares camera taking `from[i]` to `to[i]`, pulled toward `prior` with
-    /// [`POSE_PRIOR_WEIGHT`] of the data's weight (without a prior, a ridge of 1e-6 keeps the
-    /// solve defined). `None` with fewer than four points.
-    pub fn fit(from: &[Vec3], to: &[Vec2], prior: Option<&Self>) -> Option<Self> {
+    /// Least-squares camera taking `from[i]` to `to[i]`, pulled toward `prior`'s camera with
+    /// its weight relative to the data's (see [`POSE_PRIOR_WEIGHT`]; without a prior, a ridge
+    /// of 1e-6 keeps the solve defined). `None` with fewer than four points.
+    pub fn fit(from: &[Vec3], to: &[Vec2], prior: Option<(&Self, f64)>) -> Option<Self> {
         if from.len() < 4 || from.len() != to.len() {
             return None;
         }
@@ -172,12 +172,13 @@ impl AffineCamera {
             bx += a * b.x;
             by += a * b.y;
         }
-        let weight = if prior.is_some() { POSE_PRIOR_WEIGHT } else { 1e-6 };
+        let weight = prior.map_or(1e-6, |(_, weight)| weight);
         let lambda = weight * (normal.x_axis.x + normal.y_axis.y + normal.z_axis.z) / 3.0;
         if lambda.is_nan() || lambda <= 0.0 {
             return None;
         }
         let (prior_x, prior_y) = prior
+            .map(|(camera, _)| camera)
             .map_or((DVec3::ZERO, DVec3::ZERO), |c| (c.rows_px_per_cm[0].as_dvec3(), c.rows_px_per_cm[1].as_dvec3()));
         let regularised = normal + DMat3::from_diagonal(DVec3::splat(lambda));
         if regularised.determinant().abs() < 1e-12 * lambda.powi(3) {
@@ -191,7 +192,7 @@ impl AffineCamera {
     }
 
     /// [`AffineCamera::fit`], then refitted without the worst `drop_fraction` of the points.
-    pub fn fit_trimmed(from: &[Vec3], to: &[Vec2], drop_fraction: f32, prior: Option<&Self>) -> Option<Self> {
+    pub fn fit_trimmed(from: &[Vec3], to: &[Vec2], drop_fraction: f32, prior: Option<(&Self, f64)>) -> Option<Self> {
         fit_trimmed(from, to, drop_fraction, 4, |f, t| Self::fit(f, t, prior), Self::apply)
     }
 
@@ -209,8 +210,8 @@ impl AffineCamera {
     }
 }
 
-/// Weight of the prior (the neutral frame's pose) in a frame's pose fit, relative to the
-/// data's. Points nearly in one plane leave the depth column undetermined, and markers sit on
+/// The default weight of the prior (the neutral frame's pose) in a frame's pose fit, relative
+/// to the data's ([`crate::estimate::EstimateParams::pose_prior_weight`]). Points nearly in one plane leave the depth column undetermined, and markers sit on
 /// points that expressions move; the prior keeps those from tilting the pose, yet lets it
 /// follow a head that turns by 0.1 rad and moves by a centimetre. Chosen on the open test, the
 /// marker sample and the real landmark track (1e-3 to 10 tried; 1e-2 is the one that does

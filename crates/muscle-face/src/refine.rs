@@ -23,21 +23,29 @@ use face::{Face, LinearResponse, MuscleVector};
 use glam::{Mat2, Vec2, Vec3};
 use render::Camera;
 
-/// The prior weight λ relative to the mean diagonal of JᵀJ. Smaller fits the points closer
-/// and trusts the networks less where the points are ambiguous.
-pub const PRIOR_WEIGHT: f32 = 0.05;
-/// Coordinate-descent sweeps per frame.
-pub const SWEEPS: usize = 40;
+/// How the refinement fits, with the values it was measured with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RefineParams {
+    /// The prior weight λ relative to the mean diagonal of JᵀJ. Smaller fits the points
+    /// closer and trusts the networks less where the points are ambiguous.
+    pub prior_weight: f32,
+    /// Coordinate-descent sweeps per frame.
+    pub sweeps: usize,
+    /// The shortest change of the muscle vector (Euclidean, in contraction units) that
+    /// [`Refinement::learn`] learns from.
+    pub min_secant_step: f32,
+    /// The share of what [`Refinement::learn`] has learned that each further update keeps: J
+    /// is pulled back toward the measured response by 1 % per update, so it follows the last
+    /// hundred or so settles and cannot drift over a long sequence (on a 2,000-frame track,
+    /// with no forgetting the error crept up by 0.1 px; with it, it stays level).
+    pub secant_retention: f32,
+}
 
-/// The shortest change of the muscle vector (Euclidean, in contraction units) that
-/// [`Refinement::learn`] learns from.
-pub const MIN_SECANT_STEP: f32 = 0.02;
-
-/// The share of what [`Refinement::learn`] has learned that each further update keeps: J is
-/// pulled back toward the measured response by 1 % per update, so it follows the last hundred
-/// or so settles and cannot drift over a long sequence (on a 2,000-frame track, with no
-/// forgetting the error crept up by 0.1 px; with it, it stays level).
-pub const SECANT_RETENTION: f32 = 0.99;
+impl Default for RefineParams {
+    fn default() -> Self {
+        Self { prior_weight: 0.05, sweeps: 40, min_secant_step: 0.02, secant_retention: 0.99 }
+    }
+}
 
 /// A muscle vector as the refinement's variables: contractions, then the jaw, clamped.
 fn pack(m: &MuscleVector) -> Vec<f32> {
@@ -115,6 +123,7 @@ pub struct Refinement {
     normal: Vec<f32>,
     /// λ (px²).
     lambda: f32,
+    params: RefineParams,
 }
 
 impl Refinement {
@@ -126,12 +135,13 @@ impl Refinement {
         camera: &Camera,
         model_to_image: Mat2,
         vertices: &[u32],
+        params: RefineParams,
     ) -> Self {
-        Self::with_jacobian(vertices, jacobian_px(face, response, camera, model_to_image, vertices))
+        Self::with_jacobian(vertices, jacobian_px(face, response, camera, model_to_image, vertices), params)
     }
 
     /// The refinement of a given J (per vertex, per variable, px per unit of contraction).
-    fn with_jacobian(vertices: &[u32], jacobian_px: Vec<Vec<Vec2>>) -> Self {
+    fn with_jacobian(vertices: &[u32], jacobian_px: Vec<Vec<Vec2>>, params: RefineParams) -> Self {
         let variables = jacobian_px.first().map_or(0, Vec::len);
         // The mean diagonal of JᵀJ: the mean over variables of the squared column lengths.
         let mean_diagonal =
@@ -141,7 +151,8 @@ impl Refinement {
             measured_jacobian_px: jacobian_px.clone(),
             jacobian_px,
             normal: Vec::new(),
-            lambda: PRIOR_WEIGHT * mean_diagonal.max(1e-6),
+            lambda: params.prior_weight * mean_diagonal.max(1e-6),
+            params,
         };
         refinement.form_normal();
         refinement
@@ -163,14 +174,14 @@ impl Refinement {
     /// the Frobenius norm, to take that step to the other. The response of the face stiffens
     /// as springs pass their knee, and muscles acting together move it less than the sum of
     /// their single responses; the update keeps J true near where the face is. Steps shorter
-    /// than [`MIN_SECANT_STEP`] carry more solver tolerance than response and are skipped;
-    /// older corrections fade (see [`SECANT_RETENTION`]). The normal matrix is formed once,
+    /// than [`RefineParams::min_secant_step`] carry more solver tolerance than response and are skipped;
+    /// older corrections fade (see [`RefineParams::secant_retention`]). The normal matrix is formed once,
     /// after the batch.
     pub fn learn(&mut self, from: &MuscleVector, from_px: &[Vec2], settles: &[(&MuscleVector, &[Vec2])]) {
         for &(to, to_px) in settles {
             let step = step(from, to);
             let length2: f32 = step.iter().map(|s| s * s).sum();
-            if length2 < MIN_SECANT_STEP * MIN_SECANT_STEP {
+            if length2 < self.params.min_secant_step * self.params.min_secant_step {
                 continue;
             }
             for (((row, measured), &a), &b) in
@@ -179,7 +190,7 @@ impl Refinement {
                 let predicted = row_times(row, &step);
                 let miss = (b - a - predicted) / length2;
                 for ((j, &s), m) in row.iter_mut().zip(&step).zip(measured) {
-                    *j = *m + SECANT_RETENTION * (*j + s * miss - *m);
+                    *j = *m + self.params.secant_retention * (*j + s * miss - *m);
                 }
             }
         }
@@ -218,7 +229,7 @@ impl Refinement {
             }
         }
         let mut m = prior;
-        for _ in 0..SWEEPS {
+        for _ in 0..self.params.sweeps {
             for i in 0..n {
                 let row = &self.normal[i * n..(i + 1) * n];
                 let off_diagonal: f32 = row.iter().zip(&m).map(|(h, x)| h * x).sum::<f32>() - row[i] * m[i];
@@ -242,7 +253,7 @@ mod tests {
             (seed >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
         };
         let jacobian = (0..12).map(|_| (0..5).map(|_| Vec2::new(next(), next()) * 6.0).collect()).collect();
-        Refinement::with_jacobian(&(0..12).collect::<Vec<u32>>(), jacobian)
+        Refinement::with_jacobian(&(0..12).collect::<Vec<u32>>(), jacobian, RefineParams::default())
     }
 
     fn vector(values: [f32; 5]) -> MuscleVector {
@@ -309,7 +320,7 @@ mod tests {
         let side_before = r.predict_px(&from, &from_px, &side);
         r.learn(&from, &from_px, &[(&to, &to_px)]);
         let after = miss(&r);
-        assert!(after <= (1.0 - SECANT_RETENTION) * before * 1.001 + 1e-4, "miss {before} -> {after}");
+        assert!(after <= (1.0 - r.params.secant_retention) * before * 1.001 + 1e-4, "miss {before} -> {after}");
         for (a, b) in r.predict_px(&from, &from_px, &side).iter().zip(&side_before) {
             assert!(a.distance(*b) < 1e-4, "an orthogonal direction's prediction changed: {a} vs {b}");
         }
@@ -319,7 +330,7 @@ mod tests {
     fn steps_too_short_to_tell_response_from_solver_tolerance_are_not_learned() {
         let mut r = refinement();
         let from = vector([0.2; 5]);
-        let to = vector([0.2 + 0.5 * MIN_SECANT_STEP, 0.2, 0.2, 0.2, 0.2]);
+        let to = vector([0.2 + 0.5 * r.params.min_secant_step, 0.2, 0.2, 0.2, 0.2]);
         let before = r.jacobian_px.clone();
         r.learn(&from, &[Vec2::ZERO; 12], &[(&to, &[Vec2::ONE; 12])]);
         assert_eq!(r.jacobian_px, before);

@@ -1,0 +1,465 @@
+//! Estimation of a whole input, the one driver under every shell: `estimate` writes what it
+//! yields to a folder ([`folder`]), `open_test` scores it against the truth, and the Muscle
+//! Editor shows it.
+//!
+//! An [`Estimation`] opens an input (marker frames on disk or in memory, a tracks CSV, an
+//! OpenFace CSV, the shipped landmark track), reads past the frames before the neutral one,
+//! fits the face to the neutral frame, and then hands out [`Event`]s in frame order: frames
+//! estimated [`EstimateParams::frames_per_batch`] at a time (their settles share the threads),
+//! and runs of frames that could not be estimated, with the reason.
+
+pub mod folder;
+
+use crate::estimate::{EstimateParams, FrameInput, FrameResult, Model, Sequence};
+use crate::frames::{self, MarkerTracking, WorkingFrame};
+use crate::tracks::{self, FramePoints, ReadLimits, TracksReader};
+use anyhow::{Context, Result, bail};
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+
+/// Where the frames come from.
+#[derive(Clone, Debug)]
+pub enum Input {
+    /// A folder (its PNG/JPEG files in natural name order) or a glob of frames with coloured
+    /// markers on the feature points.
+    Frames(String),
+    /// Frames with markers in memory, numbered, in order.
+    Images {
+        /// What to call the input in messages.
+        name: String,
+        /// The frames.
+        frames: Vec<(usize, image::RgbImage)>,
+    },
+    /// 2D tracks, CSV `frame,index,x,y`.
+    Tracks(PathBuf),
+    /// OpenFace 2.0 CSV.
+    OpenFace(PathBuf),
+    /// The shipped real landmark track (640×360).
+    BuiltInTrack,
+}
+
+/// How the input is read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReadOptions {
+    /// The largest gap of frame numbers allowed in a tracks file; a larger one is taken for a
+    /// typo and stops the run.
+    pub max_gap_frames: usize,
+    /// OpenFace rows with a lower `confidence` are frames without points.
+    pub min_openface_confidence: f32,
+    /// The tracks' source video size (px): points outside it are errors.
+    pub image_size_px: Option<[u32; 2]>,
+    /// Skip frames that cannot be read instead of stopping (they are listed).
+    pub skip_bad_frames: bool,
+    /// Keep each marker frame (at its working size) in its [`Event::Estimated`], for painting.
+    pub keep_images: bool,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        Self {
+            max_gap_frames: tracks::DEFAULT_MAX_GAP_FRAMES,
+            min_openface_confidence: tracks::DEFAULT_MIN_OPENFACE_CONFIDENCE,
+            image_size_px: None,
+            skip_bad_frames: false,
+            keep_images: false,
+        }
+    }
+}
+
+/// What an [`Estimation`] hands out, in frame order.
+#[derive(Debug)]
+pub enum Event {
+    /// A frame estimated.
+    Estimated {
+        /// The points it was estimated from.
+        points: FramePoints,
+        /// The estimate and the regenerated face.
+        result: FrameResult,
+        /// The frame at its working size, with [`ReadOptions::keep_images`] and marker input.
+        image: Option<WorkingFrame>,
+    },
+    /// Frames `first..=last` not estimated.
+    Missing {
+        /// First frame.
+        first: usize,
+        /// Last frame.
+        last: usize,
+        /// Why.
+        reason: String,
+        /// The points the frame did have, when it was in the input (one frame).
+        points: Option<FramePoints>,
+    },
+}
+
+/// Marker frames, from disk or memory, tracked from the neutral frame on.
+#[derive(Debug)]
+struct MarkerSource {
+    frames: MarkerFrames,
+    /// Frames still to read.
+    left: usize,
+    size: Option<(u32, u32)>,
+    tracking: MarkerTracking,
+    skip_bad_frames: bool,
+    skipped: Vec<String>,
+    /// The last frame read at its working size.
+    current: Option<WorkingFrame>,
+}
+
+#[derive(Debug)]
+enum MarkerFrames {
+    Files { paths: Vec<PathBuf>, next: usize },
+    Memory(VecDeque<(usize, image::RgbImage)>),
+}
+
+impl MarkerSource {
+    fn new(frames: MarkerFrames, tracking: MarkerTracking, skip_bad_frames: bool) -> Self {
+        let left = match &frames {
+            MarkerFrames::Files { paths, .. } => paths.len(),
+            MarkerFrames::Memory(images) => images.len(),
+        };
+        Self { frames, left, size: None, tracking, skip_bad_frames, skipped: Vec::new(), current: None }
+    }
+
+    /// The next frame that can be read, its number and where it came from.
+    fn read(&mut self) -> Result<Option<(usize, image::RgbImage, String)>> {
+        loop {
+            let (k, image, name) = match &mut self.frames {
+                MarkerFrames::Memory(images) => match images.pop_front() {
+                    Some((k, image)) => (k, Ok(image), format!("frame {k}")),
+                    None => return Ok(None),
+                },
+                MarkerFrames::Files { paths, next } => {
+                    let Some(path) = paths.get(*next) else { return Ok(None) };
+                    let k = *next;
+                    *next += 1;
+                    (k, frames::read_frame(path, k), format!("frame {k} ({})", path.display()))
+                }
+            };
+            self.left -= 1;
+            match image {
+                Ok(image) => {
+                    let size = (image.width(), image.height());
+                    if let Some(first) = self.size
+                        && first != size
+                    {
+                        bail!(
+                            "{name}: {}×{} px, but the first frame is {}×{} px; all frames must have one size",
+                            size.0,
+                            size.1,
+                            first.0,
+                            first.1
+                        );
+                    }
+                    self.size = Some(size);
+                    return Ok(Some((k, image, name)));
+                }
+                Err(error) if self.skip_bad_frames => {
+                    eprintln!("warning: skipping {error:#}");
+                    self.skipped.push(format!("{error:#}"));
+                }
+                Err(error) => return Err(error.context("use --skip-bad-frames to go on without it")),
+            }
+        }
+    }
+
+    fn next_frame(&mut self) -> Result<Option<FramePoints>> {
+        let Some((k, image, name)) = self.read()? else { return Ok(None) };
+        let working = WorkingFrame::new(image);
+        let image = &working.image;
+        let view = markers::RgbView::new(image.width() as usize, image.height() as usize, image.as_raw())?;
+        let tracked = self.tracking.track(view).with_context(|| name)?;
+        let points_px = tracked.into_iter().map(|(v, p)| (v, p.map(|c| c / working.scale))).collect();
+        self.current = Some(working);
+        Ok(Some(FramePoints { frame: k, points_px, missing_reason: None }))
+    }
+}
+
+#[derive(Debug)]
+enum Source {
+    Tracks(TracksReader),
+    Frames(std::vec::IntoIter<FramePoints>),
+    Markers(Box<MarkerSource>),
+}
+
+impl Source {
+    fn next(&mut self) -> Result<Option<FramePoints>> {
+        match self {
+            Source::Tracks(reader) => Ok(reader.next_frame()?),
+            Source::Frames(frames) => Ok(frames.next()),
+            Source::Markers(source) => source.next_frame(),
+        }
+    }
+
+    fn image(&self) -> Option<&WorkingFrame> {
+        match self {
+            Source::Markers(source) => source.current.as_ref(),
+            _ => None,
+        }
+    }
+
+    /// How many frames are left to read, when it is known (a tracks file is streamed).
+    fn remaining(&self) -> Option<usize> {
+        match self {
+            Source::Tracks(_) => None,
+            Source::Frames(frames) => Some(frames.len()),
+            Source::Markers(source) => Some(source.left),
+        }
+    }
+}
+
+/// What the input is called and where it is.
+#[derive(Clone, Debug)]
+pub struct InputInfo {
+    /// Its name in messages and the report.
+    pub name: String,
+    /// The output folder a run writes by default: `out/<input name>`.
+    pub default_out: PathBuf,
+    /// The files and folders it reads (an output must not be or hold one of them).
+    pub paths: Vec<PathBuf>,
+}
+
+/// One input being estimated.
+#[derive(Debug)]
+pub struct Estimation {
+    source: Source,
+    sequence: Sequence,
+    info: InputInfo,
+    frames_before_neutral: usize,
+    neutral_image: Option<WorkingFrame>,
+    keep_images: bool,
+    pending: Option<FramePoints>,
+    previous_frame: Option<usize>,
+    batch: Vec<(FramePoints, Option<WorkingFrame>)>,
+    finished: bool,
+}
+
+impl Estimation {
+    /// Opens `input`, reads up to its neutral frame ([`EstimateParams::neutral_frame`]) and fits
+    /// the face to it.
+    pub fn open(
+        model: Model,
+        input: Input,
+        read: &ReadOptions,
+        params: &EstimateParams,
+        backend: gpu::Backend,
+    ) -> Result<Self> {
+        params.validate()?;
+        let limits = ReadLimits {
+            image_size_px: read.image_size_px,
+            max_gap_frames: read.max_gap_frames,
+            ..ReadLimits::new(model.face.tissue.surface_count())
+        };
+        let markers = |frames: MarkerFrames| {
+            let tracking = MarkerTracking::new(&model, params);
+            Source::Markers(Box::new(MarkerSource::new(frames, tracking, read.skip_bad_frames)))
+        };
+        let (mut source, info) = match input {
+            Input::Tracks(path) => (
+                Source::Tracks(TracksReader::open(&path, limits)?),
+                InputInfo { name: path.display().to_string(), default_out: stem_out(&path), paths: vec![path] },
+            ),
+            Input::OpenFace(path) => {
+                let frames = tracks::read_openface(&path, limits, read.min_openface_confidence)?;
+                let info =
+                    InputInfo { name: path.display().to_string(), default_out: stem_out(&path), paths: vec![path] };
+                (Source::Frames(frames.into_iter()), info)
+            }
+            Input::Frames(input) => {
+                let paths = frames::list_frames(&input)?;
+                let name = Path::new(input.trim_end_matches('/'))
+                    .file_name()
+                    .map_or("frames".into(), |n| n.to_string_lossy().into_owned());
+                // The folder itself, so that an output that is the folder is named as such.
+                let mut inputs = paths.clone();
+                if Path::new(&input).is_dir() {
+                    inputs.insert(0, PathBuf::from(&input));
+                }
+                let info = InputInfo { name: input, default_out: PathBuf::from("out").join(name), paths: inputs };
+                (markers(MarkerFrames::Files { paths, next: 0 }), info)
+            }
+            Input::Images { name, frames } => {
+                let info = InputInfo { default_out: PathBuf::from("out").join(&name), name, paths: Vec::new() };
+                (markers(MarkerFrames::Memory(frames.into())), info)
+            }
+            Input::BuiltInTrack => {
+                let assets = crate::assets::Assets::from_env();
+                let track = assets.read(crate::assets::REAL_TRACK)?;
+                let limits = ReadLimits { image_size_px: Some([640, 360]), ..limits };
+                let name = PathBuf::from(&track.name);
+                let reader = Box::new(std::io::Cursor::new(track.bytes));
+                let info = InputInfo {
+                    name: track.name.clone(),
+                    default_out: PathBuf::from("out/real-smile"),
+                    paths: assets.path(crate::assets::REAL_TRACK).into_iter().collect(),
+                };
+                (Source::Tracks(TracksReader::from_reader(&name, reader, limits)?), info)
+            }
+        };
+        let input_name = &info.name;
+
+        // Frames before the neutral one are read past; the neutral frame starts the sequence.
+        let mut frames_before_neutral = 0;
+        let neutral = loop {
+            match source.next()? {
+                Some(frame) if frame.frame == params.neutral_frame => break frame,
+                Some(frame) if frame.frame < params.neutral_frame => frames_before_neutral += 1,
+                Some(frame) => bail!(
+                    "{input_name}: the neutral frame {} is absent (the {} frame is {}); give the frame that shows the neutral face with --neutral",
+                    params.neutral_frame,
+                    if frames_before_neutral == 0 { "first" } else { "next" },
+                    frame.frame
+                ),
+                None => bail!("{input_name}: no frame {} (the neutral frame) in the input", params.neutral_frame),
+            }
+        };
+        if let Some(reason) = &neutral.missing_reason {
+            bail!("{input_name}: the neutral frame {} has no points: {reason}", neutral.frame);
+        }
+        let solver = tissue::Solver::new(model.face.tissue.clone(), backend);
+        let sequence = Sequence::start(model, solver, neutral.frame, &neutral.points_px, params)
+            .with_context(|| format!("{input_name}: fitting the face to the neutral frame"))?;
+        Ok(Self {
+            neutral_image: source.image().cloned(),
+            source,
+            sequence,
+            info,
+            frames_before_neutral,
+            keep_images: read.keep_images,
+            pending: Some(neutral),
+            previous_frame: None,
+            batch: Vec::with_capacity(params.frames_per_batch),
+            finished: false,
+        })
+    }
+
+    /// What the input is called and where it is.
+    pub fn input(&self) -> &InputInfo {
+        &self.info
+    }
+
+    /// The sequence: the neutral fit, the model and the parameters.
+    pub fn sequence(&self) -> &Sequence {
+        &self.sequence
+    }
+
+    /// Frames before the neutral one, read past.
+    pub fn frames_before_neutral(&self) -> usize {
+        self.frames_before_neutral
+    }
+
+    /// The neutral frame at its working size, for marker input.
+    pub fn neutral_image(&self) -> Option<&WorkingFrame> {
+        self.neutral_image.as_ref()
+    }
+
+    /// Frames left to read (the neutral frame, until it is handed out, included), when known.
+    pub fn remaining(&self) -> Option<usize> {
+        Some(self.source.remaining()? + self.pending.is_some() as usize + self.batch.len())
+    }
+
+    /// Marker frames skipped as unreadable (see [`ReadOptions::skip_bad_frames`]).
+    pub fn skipped_frames(&self) -> &[String] {
+        match &self.source {
+            Source::Markers(source) => &source.skipped,
+            _ => &[],
+        }
+    }
+
+    /// How often the markers were matched again after being lost.
+    pub fn marker_reacquisitions(&self) -> usize {
+        match &self.source {
+            Source::Markers(source) => source.tracking.reacquisitions,
+            _ => 0,
+        }
+    }
+
+    /// The next events, in frame order: a batch of estimated frames and the frames after it
+    /// that could not be estimated. `None` once the input is finished.
+    pub fn next_events(&mut self) -> Result<Option<Vec<Event>>> {
+        while !self.finished {
+            let next = match self.pending.take() {
+                Some(frame) => Some(frame),
+                None => self.source.next()?,
+            };
+            self.finished = next.is_none();
+            // A frame without enough points is not estimated: the batch before it is, then the
+            // frame is handed out as missing, and estimation goes on from the last estimated
+            // frame.
+            let (mut gap, mut not_estimated, mut estimated) = (None, None, None);
+            if let Some(frame) = next {
+                if let Some(p) = self.previous_frame {
+                    if frame.frame <= p {
+                        bail!("{}: frame {} comes after frame {p}", self.info.name, frame.frame);
+                    }
+                    if frame.frame > p + 1 {
+                        let reason = "absent from the input".to_string();
+                        gap = Some(Event::Missing { first: p + 1, last: frame.frame - 1, reason, points: None });
+                    }
+                }
+                self.previous_frame = Some(frame.frame);
+                let coverage = self.sequence.coverage(&frame.points_px);
+                let reason = frame.missing_reason.clone().or_else(|| {
+                    (!coverage.is_enough()).then(|| {
+                        format!(
+                            "{} of the {} feature points measured or interpolated, at least {} needed",
+                            coverage.covered,
+                            coverage.needed,
+                            coverage.least_enough()
+                        )
+                    })
+                });
+                match reason {
+                    Some(reason) => {
+                        let (first, last) = (frame.frame, frame.frame);
+                        not_estimated = Some(Event::Missing { first, last, reason, points: Some(frame) });
+                    }
+                    None => estimated = Some(frame),
+                }
+            }
+            let flush = self.batch.len() == self.sequence.params().frames_per_batch
+                || gap.is_some()
+                || not_estimated.is_some()
+                || self.finished;
+            let mut events = Vec::new();
+            if flush {
+                events = self.estimate_batch()?;
+                events.extend(gap);
+                events.extend(not_estimated);
+            }
+            if let Some(frame) = estimated {
+                let image = if self.keep_images { self.source.image().cloned() } else { None };
+                self.batch.push((frame, image));
+            }
+            if !events.is_empty() {
+                return Ok(Some(events));
+            }
+        }
+        Ok(None)
+    }
+
+    /// Estimates the frames of the batch, emptying it.
+    fn estimate_batch(&mut self) -> Result<Vec<Event>> {
+        if self.batch.is_empty() {
+            return Ok(Vec::new());
+        }
+        let fps = self.sequence.params().fps;
+        let results = {
+            let inputs: Vec<FrameInput> = self
+                .batch
+                .iter()
+                .map(|(f, _)| FrameInput { frame: f.frame, points: &f.points_px, time_s: f.frame as f32 / fps })
+                .collect();
+            self.sequence.frames(&inputs).with_context(|| self.info.name.clone())?
+        };
+        Ok(self
+            .batch
+            .drain(..)
+            .zip(results)
+            .map(|((points, image), result)| Event::Estimated { points, result, image })
+            .collect())
+    }
+}
+
+fn stem_out(path: &Path) -> PathBuf {
+    PathBuf::from("out").join(path.file_stem().map_or("estimate".into(), |s| s.to_string_lossy().into_owned()))
+}
