@@ -89,6 +89,7 @@ pub fn default_model() -> anyhow::Result<estimate::Model> {
 
 pub mod assets;
 pub mod estimate;
+pub mod export;
 pub mod fitting;
 pub mod frames;
 pub mod output;
