@@ -17,8 +17,8 @@
 use anyhow::Result;
 use clap::Parser;
 use muscle_face::estimate::{EstimateParams, OneEuroParams};
-use muscle_face::pipeline::folder::{self, OutputOptions, Progress};
-use muscle_face::pipeline::{Estimation, Input, ReadOptions};
+use muscle_face::pipeline::folder::{self, OutputOptions};
+use muscle_face::pipeline::{Estimation, Input, Progress, ReadOptions};
 use muscle_face::tracks;
 use std::path::PathBuf;
 use std::time::Instant;

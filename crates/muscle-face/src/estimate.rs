@@ -213,6 +213,8 @@ pub struct FrameResult {
     pub muscles: MuscleVector,
     /// Every vertex of the regenerated face in the input image (px), None when behind the camera.
     pub regenerated_px: Vec<Option<Vec2>>,
+    /// The regenerated skin surface in the model's space (cm), vertex by vertex.
+    pub surface_cm: Vec<[f32; 3]>,
     /// Mean distance between measured and regenerated feature points (px).
     pub feature_error_px: f32,
     /// Feature points measured in this frame.
@@ -619,6 +621,7 @@ impl Sequence {
             feature_error_px: distances.iter().sum::<f32>() / distances.len().max(1) as f32,
             feature_points_seen: distances.len(),
             regenerated_px,
+            surface_cm: state.surface_cm(&self.model.face.tissue).to_vec(),
             head_motion: prepared.head_motion,
             solver_steps,
         }

@@ -4,7 +4,7 @@
 //! into a staging folder and renamed into place when the run succeeds (see
 //! [`crate::output::Staging`]).
 
-use super::{Estimation, Event};
+use super::{Estimation, Event, Progress};
 use crate::frames::{self, WorkingFrame};
 use crate::output::{ESTIMATE_SCHEMA, OutputFile, PngEffort, Staging};
 use crate::tracks::{self, FramePoints};
@@ -38,29 +38,6 @@ pub struct OutputOptions {
     /// Write the regenerated frames (marker input only; the estimation must keep its images,
     /// see [`super::ReadOptions::keep_images`]).
     pub write_frames: bool,
-}
-
-/// Follows a run and can stop it.
-pub trait Progress {
-    /// The run starts, with this many frames to go when that is known.
-    fn start(&mut self, frames: Option<usize>);
-    /// `frames` more frames are done.
-    fn advance(&mut self, frames: usize);
-    /// Whether the run should stop now (it then fails, writing nothing).
-    fn should_stop(&self) -> bool {
-        false
-    }
-    /// The run is over.
-    fn finish(&mut self) {}
-}
-
-/// A [`Progress`] that shows nothing and never stops.
-#[derive(Debug, Default)]
-pub struct Silent;
-
-impl Progress for Silent {
-    fn start(&mut self, _frames: Option<usize>) {}
-    fn advance(&mut self, _frames: usize) {}
 }
 
 /// One estimated frame's row of the report.

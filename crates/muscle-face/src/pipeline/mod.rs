@@ -91,6 +91,47 @@ pub enum Event {
     },
 }
 
+/// Follows a run and can stop it.
+pub trait Progress {
+    /// The run starts, with this many frames to go when that is known.
+    fn start(&mut self, frames: Option<usize>);
+    /// `frames` more frames are done.
+    fn advance(&mut self, frames: usize);
+    /// Whether the run should stop now (it then fails, writing nothing).
+    fn should_stop(&self) -> bool {
+        false
+    }
+    /// The run is over.
+    fn finish(&mut self) {}
+}
+
+/// A [`Progress`] that shows nothing and never stops.
+#[derive(Debug, Default)]
+pub struct Silent;
+
+impl Progress for Silent {
+    fn start(&mut self, _frames: Option<usize>) {}
+    fn advance(&mut self, _frames: usize) {}
+}
+
+/// A whole input estimated, in memory (what the editor shows).
+#[derive(Debug, Default)]
+pub struct Estimated {
+    /// The frames estimated, in order.
+    pub frames: Vec<EstimatedFrame>,
+    /// Frames not estimated: (first, last, reason), in order.
+    pub missing: Vec<(usize, usize, String)>,
+}
+
+/// One frame of [`Estimated`].
+#[derive(Debug)]
+pub struct EstimatedFrame {
+    /// The points it was estimated from.
+    pub points: FramePoints,
+    /// The estimate and the regenerated face.
+    pub result: FrameResult,
+}
+
 /// Marker frames, from disk or memory, tracked from the neutral frame on.
 #[derive(Debug)]
 struct MarkerSource {
@@ -435,6 +476,33 @@ impl Estimation {
             }
         }
         Ok(None)
+    }
+
+    /// Runs to the end of the input, keeping every frame's result; stops with an error when
+    /// `progress` says so.
+    pub fn collect(mut self, progress: &mut dyn Progress) -> Result<Estimated> {
+        progress.start(self.remaining());
+        let mut estimated = Estimated::default();
+        loop {
+            if progress.should_stop() {
+                bail!("{}: estimation stopped", self.info.name);
+            }
+            let Some(events) = self.next_events()? else { break };
+            for event in events {
+                match event {
+                    Event::Estimated { points, result, .. } => {
+                        estimated.frames.push(EstimatedFrame { points, result });
+                        progress.advance(1);
+                    }
+                    Event::Missing { first, last, reason, points } => {
+                        progress.advance(points.is_some() as usize);
+                        estimated.missing.push((first, last, reason));
+                    }
+                }
+            }
+        }
+        progress.finish();
+        Ok(estimated)
     }
 
     /// Estimates the frames of the batch, emptying it.

@@ -1,0 +1,51 @@
+//! The one estimation driver, as the editor uses it: a whole input into memory.
+
+use muscle_face::estimate::EstimateParams;
+use muscle_face::frames::read_frame;
+use muscle_face::pipeline::{Estimation, Input, ReadOptions, Silent};
+
+fn open(input: Input, params: &EstimateParams) -> anyhow::Result<Estimation> {
+    let model = muscle_face::default_model().unwrap();
+    Estimation::open(model, input, &ReadOptions::default(), params, gpu::Backend::Cpu)
+}
+
+/// Out of the model: a real person's MediaPipe track.
+#[test]
+fn the_real_track_estimated_into_memory_keeps_every_frame_with_its_3d_face() {
+    let estimated = open(Input::BuiltInTrack, &EstimateParams::default()).unwrap().collect(&mut Silent).unwrap();
+    assert_eq!(estimated.frames.len(), 72);
+    assert!(estimated.missing.is_empty());
+    let mean = estimated.frames.iter().map(|f| f.result.feature_error_px).sum::<f32>() / 72.0;
+    assert!(mean < 3.0, "mean feature-point error {mean} px (the README gives 2.4)");
+    for frame in &estimated.frames {
+        assert_eq!(frame.result.surface_cm.len(), 468);
+        assert!(frame.result.surface_cm.iter().flatten().all(|c| c.is_finite()));
+        assert_eq!(frame.points.frame, frame.result.frame);
+    }
+}
+
+/// A neutral photograph and an expression photograph, in memory, as the editor hands them.
+#[test]
+fn a_photograph_pair_in_memory_is_estimated_like_frames_on_disk() {
+    let folder = muscle_face::assets::checkout_dir().join("samples/markers-smile/frames");
+    let mut paths: Vec<_> = std::fs::read_dir(&folder).unwrap().map(|e| e.unwrap().path()).collect();
+    paths.sort();
+    let (neutral, smile) = (read_frame(&paths[0], 0).unwrap(), read_frame(&paths[20], 20).unwrap());
+    let input = Input::Images { name: "pair".into(), frames: vec![(0, neutral), (1, smile)] };
+    let estimated = open(input, &EstimateParams::default()).unwrap().collect(&mut Silent).unwrap();
+    assert_eq!(estimated.frames.len(), 2);
+    let expression = &estimated.frames[1].result;
+    assert!(expression.feature_error_px < 3.0, "{} px", expression.feature_error_px);
+    let moved: f32 = expression.muscles.contractions.iter().sum();
+    assert!(moved > 0.5, "the smile frame contracts muscles: {:?}", expression.muscles);
+}
+
+#[test]
+fn parameters_out_of_range_are_refused_by_name() {
+    let params = EstimateParams { fps: 0.0, ..EstimateParams::default() };
+    let error = open(Input::BuiltInTrack, &params).unwrap_err();
+    assert_eq!(error.to_string(), "estimation parameter fps must be above 0");
+    let params = EstimateParams { frames_per_batch: 0, ..EstimateParams::default() };
+    let error = open(Input::BuiltInTrack, &params).unwrap_err();
+    assert!(error.to_string().contains("frames_per_batch"), "{error}");
+}
