@@ -1,0 +1,209 @@
+//! The editor's speed, printed as a table: how long a slider change takes to come back as a
+//! settled face, and how fast the view is drawn.
+//!
+//! ```text
+//! cargo bench -p muscle-editor --bench editor
+//! ```
+//!
+//! Rows:
+//! * **slider step → settled surface**: 50 steps of 0.02 of zygomaticus major (both sides),
+//!   each sent to the settle thread and waited for, the time from the request to the
+//!   settled positions arriving on the requesting thread; the solver warm-starts from the
+//!   step before, as in the editor.
+//! * **continuous drag at 60 Hz → settled surface**: a request every 16.7 ms for 3 s (the
+//!   slider sweeping 0 → 1 → 0), each reply timed from when the request it answers was sent;
+//!   requests that a newer one overtook are dropped by the thread, as in the editor.
+//! * **view mesh**: building the shapes of one frame of the view (projection, shading, depth
+//!   sort) at 1000 × 900 px, shaded alone and with every overlay.
+//! * **whole frame, egui_kittest + wgpu**: the whole editor laid out, tessellated and
+//!   rendered offscreen through wgpu (on this machine lavapipe, Mesa's software Vulkan) at
+//!   1400 × 900 px, the image read back to memory each frame: while orbiting (a pointer drag
+//!   over the view each frame) and while a slider moves (a drag over a slider each frame,
+//!   the view showing whatever has settled). The read-back is not part of an on-screen
+//!   frame, so these rates are lower bounds for the window.
+//!
+//! The solver's backend follows `MUSCLE_FACE_BACKEND` (default: a hardware GPU if any, else
+//! the CPU).
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use face::MuscleVector;
+use muscle_editor::state::ViewOptions;
+use muscle_editor::state::orbit::Orbit;
+use muscle_editor::view::{FaceGeometry, ViewFrame, face_shapes, projector};
+use muscle_editor::worker::{Reply, SettleWorker};
+use muscle_editor::{EditorApp, EditorSetup};
+use std::time::{Duration, Instant};
+
+const REPLY_TIMEOUT: Duration = Duration::from_secs(30);
+
+fn main() -> anyhow::Result<()> {
+    let (backend, notice) = muscle_editor::backend_from_env();
+    if let Some(notice) = &notice {
+        eprintln!("{notice}");
+    }
+    let setup = EditorSetup::default_face(backend, notice)?;
+    let mut rows: Vec<(String, String)> = Vec::new();
+
+    let zygomaticus = ["zygomaticus_major_left", "zygomaticus_major_right"]
+        .map(|n| setup.face.layout.index_of(n).expect("the default layout has zygomaticus major"));
+    let vector_at = |value: f32| {
+        let mut v = MuscleVector::neutral(&setup.face.layout);
+        for &i in &zygomaticus {
+            v.contractions[i] = value;
+        }
+        v
+    };
+
+    let mut worker = SettleWorker::spawn(setup.face.clone(), backend, || {});
+    let mut latencies_ms = Vec::new();
+    let mut steps = Vec::new();
+    for k in 1..=50 {
+        let started = Instant::now();
+        worker.request(vector_at(0.02 * k as f32));
+        match worker.wait_reply(REPLY_TIMEOUT) {
+            Some(Reply::Settled(settled)) => {
+                latencies_ms.push(started.elapsed().as_secs_f64() * 1e3);
+                steps.push(settled.steps as f64);
+            }
+            other => anyhow::bail!("step {k}: no settled face: {other:?}"),
+        }
+    }
+    rows.push(("slider step → settled surface, median".into(), format!("{:.1} ms", percentile(&latencies_ms, 0.5))));
+    rows.push(("slider step → settled surface, p95".into(), format!("{:.1} ms", percentile(&latencies_ms, 0.95))));
+    rows.push(("  solver steps per slider step, median".into(), format!("{:.0}", percentile(&steps, 0.5))));
+
+    let sent_at = continuous_drag(&mut worker, &vector_at);
+    let mut drag_ms = Vec::new();
+    let deadline = Instant::now() + REPLY_TIMEOUT;
+    while drag_ms.len() < sent_at.len() && Instant::now() < deadline {
+        match worker.wait_reply(Duration::from_millis(200)) {
+            Some(Reply::Settled(settled)) => {
+                drag_ms.push((settled_at(&sent_at, settled.request)).as_secs_f64() * 1e3);
+                if settled.request == worker.last_request() {
+                    break;
+                }
+            }
+            Some(Reply::Failed { message, .. }) => anyhow::bail!("continuous drag: {message}"),
+            None => {}
+        }
+    }
+    drop(worker);
+    rows.push((
+        "continuous drag at 60 Hz → settled surface, median".into(),
+        format!(
+            "{:.1} ms ({} of {} requests settled, the rest overtaken)",
+            percentile(&drag_ms, 0.5),
+            drag_ms.len(),
+            sent_at.len()
+        ),
+    ));
+    rows.push((
+        "continuous drag at 60 Hz → settled surface, p95".into(),
+        format!("{:.1} ms", percentile(&drag_ms, 0.95)),
+    ));
+
+    let geometry = FaceGeometry::new(&setup.face, &setup.feature_points);
+    let positions = setup.face.tissue.rest_positions_cm.clone();
+    let muscles = vector_at(0.5);
+    let rect = egui::Rect::from_min_size(egui::pos2(350.0, 30.0), egui::vec2(1000.0, 900.0));
+    let everything = ViewOptions {
+        wireframe: true,
+        feature_points: true,
+        muscle_lines: true,
+        jaw_pivot: true,
+        ..ViewOptions::default()
+    };
+    for (name, options) in [("shaded", ViewOptions::default()), ("shaded + wireframe + every overlay", everything)] {
+        let frame = ViewFrame { positions_cm: &positions, muscles: &muscles, options: &options, hovered: None };
+        let mut orbit = Orbit::front();
+        let times_ms: Vec<f64> = (0..200)
+            .map(|_| {
+                orbit.rotate(0.01, 0.0);
+                let started = Instant::now();
+                std::hint::black_box(face_shapes(&geometry, &frame, &projector(&orbit, rect)));
+                started.elapsed().as_secs_f64() * 1e3
+            })
+            .collect();
+        let median = percentile(&times_ms, 0.5);
+        rows.push((format!("view mesh, {name}, median"), format!("{median:.3} ms ({:.0} per second)", 1e3 / median)));
+    }
+
+    for (name, fps) in whole_frame_rates(setup)? {
+        rows.push((name, fps));
+    }
+
+    let width = rows.iter().map(|(name, _)| name.chars().count()).max().unwrap_or(0);
+    println!("\n| {:width$} | result |", "what");
+    println!("|{}|--------|", "-".repeat(width + 2));
+    for (name, value) in rows {
+        println!("| {name:width$} | {value} |");
+    }
+    Ok(())
+}
+
+/// Sends a request every 16.7 ms for 3 s, the slider sweeping 0 → 1 → 0; returns when each
+/// was sent (index = request id − 1 from the first).
+fn continuous_drag(worker: &mut SettleWorker, vector_at: &dyn Fn(f32) -> MuscleVector) -> Vec<(u64, Instant)> {
+    let frames = 180;
+    let period = Duration::from_secs_f64(1.0 / 60.0);
+    let start = Instant::now();
+    let mut sent = Vec::new();
+    for k in 0..frames {
+        let phase = k as f32 / frames as f32;
+        let value = 1.0 - (2.0 * phase - 1.0).abs();
+        if let Some(id) = worker.request(vector_at(value)) {
+            sent.push((id, Instant::now()));
+        }
+        let next = start + period * (k + 1);
+        if let Some(wait) = next.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+    }
+    sent
+}
+
+fn settled_at(sent_at: &[(u64, Instant)], request: u64) -> Duration {
+    sent_at.iter().find(|(id, _)| *id == request).map_or(Duration::ZERO, |(_, at)| at.elapsed())
+}
+
+/// Frames per second of the whole editor rendered through egui_kittest's wgpu renderer.
+fn whole_frame_rates(setup: EditorSetup) -> anyhow::Result<Vec<(String, String)>> {
+    let app = EditorApp::new(setup, || {});
+    let mut harness =
+        Harness::builder().with_size([1400.0, 900.0]).wgpu().build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app);
+    harness.render().map_err(|e| anyhow::anyhow!("no wgpu renderer: {e}"))?;
+    let view_centre = egui::pos2(900.0, 450.0);
+    let slider = harness.get_by_role_and_label(egui::accesskit::Role::Slider, "zygomaticus major left").rect();
+    let mut rows = Vec::new();
+    for scenario in ["orbiting", "a slider moving"] {
+        let frames = 60;
+        let (press, step_px) = match scenario {
+            "orbiting" => (view_centre, egui::vec2(4.0, 1.0)),
+            _ => (egui::pos2(slider.left() + 2.0, slider.center().y), egui::vec2(slider.width() / frames as f32, 0.0)),
+        };
+        harness.hover_at(press);
+        harness.drag_at(press);
+        harness.step();
+        let started = Instant::now();
+        for k in 1..=frames {
+            harness.hover_at(press + step_px * k as f32);
+            harness.step();
+            harness.render().map_err(|e| anyhow::anyhow!("render failed: {e}"))?;
+        }
+        let fps = frames as f64 / started.elapsed().as_secs_f64();
+        harness.drop_at(press + step_px * frames as f32);
+        harness.step();
+        rows.push((format!("whole frame, egui_kittest + wgpu, {scenario}"), format!("{fps:.0} frames/s")));
+    }
+    Ok(rows)
+}
+
+fn percentile(values: &[f64], share: f64) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted[((sorted.len() - 1) as f64 * share).round() as usize]
+}

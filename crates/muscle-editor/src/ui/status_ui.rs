@@ -1,0 +1,60 @@
+//! The status bar: the solver's backend and the view's adapter, the last solve's time, the
+//! frame rate, and the message of the moment (a refused file, a failed solve).
+
+use crate::state::{Command, Message, Severity};
+
+/// What the status bar shows.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Status {
+    /// The solver's backend, e.g. "cpu".
+    pub solver_backend: String,
+    /// Why the backend is not the one asked for, if it is not.
+    pub backend_notice: Option<String>,
+    /// The adapter that draws the window, where known.
+    pub view_adapter: Option<String>,
+    /// The last solve's time (ms) and steps.
+    pub last_solve: Option<(f32, u32)>,
+    /// Whether a solve is running for a vector newer than the one shown.
+    pub settling: bool,
+    /// Frames drawn per second.
+    pub frames_per_s: Option<f64>,
+}
+
+/// Draws the bar.
+pub fn status_ui(ui: &mut egui::Ui, status: &Status, message: Option<&Message>, commands: &mut Vec<Command>) {
+    ui.horizontal(|ui| {
+        let backend = ui.label(format!("solver: {}", status.solver_backend));
+        if let Some(notice) = &status.backend_notice {
+            backend.on_hover_text(notice);
+            ui.weak("(why?)").on_hover_text(notice);
+        }
+        if let Some(adapter) = &status.view_adapter {
+            ui.separator();
+            ui.label(format!("view: {adapter}"));
+        }
+        ui.separator();
+        match status.last_solve {
+            Some((ms, steps)) => ui.label(format!("last solve {ms:.1} ms ({steps} steps)")),
+            None => ui.label("last solve —"),
+        };
+        if status.settling {
+            ui.spinner();
+        }
+        ui.separator();
+        match status.frames_per_s {
+            Some(fps) => ui.label(format!("{fps:.0} frames/s")),
+            None => ui.label("idle").on_hover_text("No frame is drawn while nothing changes"),
+        };
+        if let Some(message) = message {
+            ui.separator();
+            let colour = match message.severity {
+                Severity::Info => ui.visuals().text_color(),
+                Severity::Error => ui.visuals().error_fg_color,
+            };
+            ui.label(egui::RichText::new(&message.text).color(colour));
+            if ui.small_button("✕").on_hover_text("Dismiss").clicked() {
+                commands.push(Command::DismissMessage);
+            }
+        }
+    });
+}
