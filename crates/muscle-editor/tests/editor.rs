@@ -188,6 +188,8 @@ fn one_drag_is_one_undo_step_and_the_shortcuts_undo_and_redo_it() {
 fn the_filter_hides_the_sliders_it_does_not_match() {
     let mut harness = editor(EditorApp::new(setup(), || {}));
     harness.get_by_role_and_label(Role::Slider, "corrugator left");
+    harness.get_by_role(Role::TextInput).focus();
+    harness.run_ok();
     harness.get_by_role(Role::TextInput).type_text("zygomaticus");
     harness.run_ok();
     assert!(harness.query_by_role_and_label(Role::Slider, "corrugator left").is_none());
@@ -202,7 +204,7 @@ fn a_saved_muscle_vector_opens_again_as_it_was() {
     let dialog = ScriptedDialog::default();
     let mut harness = editor(EditorApp::new(setup(), || {}).with_file_dialog(Box::new(dialog.clone())));
     click_menu(&mut harness, "Presets", "Happiness");
-    drag_slider(&mut harness, "jaw opening", 0.4);
+    drag_slider(&mut harness, "corrugator left", 0.4);
     let saved = harness.state().state().muscles.clone();
 
     dialog.will_pick(&path);
@@ -274,9 +276,10 @@ fn without_a_native_dialog_the_path_is_typed_into_a_prompt() {
     let mut harness = editor(EditorApp::new(setup(), || {}));
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
     harness.run_ok();
-    let field = harness.get_by_role_and_label(Role::TextInput, "Path of the file:");
-    field.focus();
+    harness.get_by_role_and_label(Role::TextInput, "Path of the file:").focus();
+    harness.run_ok();
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    harness.run_ok();
     harness.get_by_role_and_label(Role::TextInput, "Path of the file:").type_text(&path.display().to_string());
     harness.run_ok();
     harness.get_by_role_and_label(Role::Button, "Save").click();

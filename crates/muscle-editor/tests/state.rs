@@ -174,7 +174,7 @@ fn the_front_view_sees_the_subjects_right_on_the_left_and_the_side_view_sees_the
     let side = Orbit::side().camera(800.0, 600.0);
     let nose_tip = side.project([0.0, 0.0, 7.0]).unwrap();
     let ear = side.project([7.0, 0.0, -2.0]).unwrap();
-    assert!(nose_tip[0] > ear[0], "from the subject's left the nose points to the right of the screen");
+    assert!(nose_tip[0] < ear[0], "seen from the subject's left the nose points to the left of the screen");
 }
 
 #[test]

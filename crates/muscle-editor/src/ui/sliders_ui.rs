@@ -21,7 +21,7 @@ pub fn sliders_ui(ui: &mut egui::Ui, state: &EditorState, commands: &mut Vec<Com
         if response.changed() {
             commands.push(Command::SetFilter(filter));
         }
-        if !state.filter.is_empty() && ui.small_button("✕").on_hover_text("Clear the filter").clicked() {
+        if !state.filter.is_empty() && ui.small_button("Clear").clicked() {
             commands.push(Command::SetFilter(String::new()));
         }
     });

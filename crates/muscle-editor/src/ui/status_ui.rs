@@ -52,7 +52,7 @@ pub fn status_ui(ui: &mut egui::Ui, status: &Status, message: Option<&Message>, 
                 Severity::Error => ui.visuals().error_fg_color,
             };
             ui.label(egui::RichText::new(&message.text).color(colour));
-            if ui.small_button("✕").on_hover_text("Dismiss").clicked() {
+            if ui.small_button("Dismiss").clicked() {
                 commands.push(Command::DismissMessage);
             }
         }

@@ -20,7 +20,7 @@ pub fn view_toolbar_ui(ui: &mut egui::Ui, view: &mut ViewOptions, orbit: &mut Or
             *orbit = Orbit::side();
         }
         ui.separator();
-        egui::ComboBox::from_id_salt("layer").selected_text(view.layer.label()).show_ui(ui, |ui| {
+        egui::ComboBox::from_label("Layer").selected_text(view.layer.label()).show_ui(ui, |ui| {
             for layer in TissueLayer::ALL {
                 ui.selectable_value(&mut view.layer, layer, layer.label());
             }
