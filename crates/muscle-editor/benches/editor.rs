@@ -73,29 +73,14 @@ fn main() -> anyhow::Result<()> {
     rows.push(("slider step → settled surface, p95".into(), format!("{:.1} ms", percentile(&latencies_ms, 0.95))));
     rows.push(("  solver steps per slider step, median".into(), format!("{:.0}", percentile(&steps, 0.5))));
 
-    let sent_at = continuous_drag(&mut worker, &vector_at);
-    let mut drag_ms = Vec::new();
-    let deadline = Instant::now() + REPLY_TIMEOUT;
-    while drag_ms.len() < sent_at.len() && Instant::now() < deadline {
-        match worker.wait_reply(Duration::from_millis(200)) {
-            Some(Reply::Settled(settled)) => {
-                drag_ms.push((settled_at(&sent_at, settled.request)).as_secs_f64() * 1e3);
-                if settled.request == worker.last_request() {
-                    break;
-                }
-            }
-            Some(Reply::Failed { message, .. }) => anyhow::bail!("continuous drag: {message}"),
-            None => {}
-        }
-    }
+    let drag_ms = continuous_drag(&mut worker, &vector_at)?;
     drop(worker);
     rows.push((
         "continuous drag at 60 Hz → settled surface, median".into(),
         format!(
-            "{:.1} ms ({} of {} requests settled, the rest overtaken)",
+            "{:.1} ms ({} of {DRAG_FRAMES} requests settled, the rest overtaken)",
             percentile(&drag_ms, 0.5),
-            drag_ms.len(),
-            sent_at.len()
+            drag_ms.len()
         ),
     ));
     rows.push((
@@ -142,29 +127,44 @@ fn main() -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Sends a request every 16.7 ms for 3 s, the slider sweeping 0 → 1 → 0; returns when each
-/// was sent (index = request id − 1 from the first).
-fn continuous_drag(worker: &mut SettleWorker, vector_at: &dyn Fn(f32) -> MuscleVector) -> Vec<(u64, Instant)> {
-    let frames = 180;
+/// Requests sent in the continuous drag: 3 s at 60 Hz.
+const DRAG_FRAMES: u32 = 180;
+
+/// Sends a request every 16.7 ms for 3 s, the slider sweeping 0 → 1 → 0, and between sends
+/// takes the replies as they come; returns, per settled reply, the time from the sending of
+/// the request it answers to its arrival (ms).
+fn continuous_drag(worker: &mut SettleWorker, vector_at: &dyn Fn(f32) -> MuscleVector) -> anyhow::Result<Vec<f64>> {
     let period = Duration::from_secs_f64(1.0 / 60.0);
     let start = Instant::now();
-    let mut sent = Vec::new();
-    for k in 0..frames {
-        let phase = k as f32 / frames as f32;
+    let mut sent_at = std::collections::HashMap::new();
+    let mut latencies_ms = Vec::new();
+    let mut take = |reply: Reply, sent_at: &std::collections::HashMap<u64, Instant>| match reply {
+        Reply::Settled(settled) => {
+            latencies_ms.push(sent_at[&settled.request].elapsed().as_secs_f64() * 1e3);
+            Ok(settled.request)
+        }
+        Reply::Failed { message, .. } => Err(anyhow::anyhow!("continuous drag: {message}")),
+    };
+    for k in 0..DRAG_FRAMES {
+        let phase = k as f32 / DRAG_FRAMES as f32;
         let value = 1.0 - (2.0 * phase - 1.0).abs();
         if let Some(id) = worker.request(vector_at(value)) {
-            sent.push((id, Instant::now()));
+            sent_at.insert(id, Instant::now());
         }
         let next = start + period * (k + 1);
-        if let Some(wait) = next.checked_duration_since(Instant::now()) {
-            std::thread::sleep(wait);
+        while let Some(wait) = next.checked_duration_since(Instant::now()) {
+            if let Some(reply) = worker.wait_reply(wait) {
+                take(reply, &sent_at)?;
+            }
         }
     }
-    sent
-}
-
-fn settled_at(sent_at: &[(u64, Instant)], request: u64) -> Duration {
-    sent_at.iter().find(|(id, _)| *id == request).map_or(Duration::ZERO, |(_, at)| at.elapsed())
+    let last = worker.last_request();
+    while let Some(reply) = worker.wait_reply(REPLY_TIMEOUT) {
+        if take(reply, &sent_at)? == last {
+            break;
+        }
+    }
+    Ok(latencies_ms)
 }
 
 /// Frames per second of the whole editor rendered through egui_kittest's wgpu renderer.
@@ -185,16 +185,28 @@ fn whole_frame_rates(setup: EditorSetup) -> anyhow::Result<Vec<(String, String)>
         harness.hover_at(press);
         harness.drag_at(press);
         harness.step();
-        let started = Instant::now();
+        let (mut step_s, mut render_s) = (0.0, 0.0);
         for k in 1..=frames {
             harness.hover_at(press + step_px * k as f32);
+            let started = Instant::now();
             harness.step();
+            step_s += started.elapsed().as_secs_f64();
+            let started = Instant::now();
             harness.render().map_err(|e| anyhow::anyhow!("render failed: {e}"))?;
+            render_s += started.elapsed().as_secs_f64();
         }
-        let fps = frames as f64 / started.elapsed().as_secs_f64();
         harness.drop_at(press + step_px * frames as f32);
         harness.step();
-        rows.push((format!("whole frame, egui_kittest + wgpu, {scenario}"), format!("{fps:.0} frames/s")));
+        let per_frame_ms = |s: f64| s * 1e3 / frames as f64;
+        rows.push((
+            format!("whole frame, egui_kittest + wgpu, {scenario}"),
+            format!(
+                "{:.0} frames/s (egui pass {:.1} ms + render and read-back {:.1} ms)",
+                frames as f64 / (step_s + render_s),
+                per_frame_ms(step_s),
+                per_frame_ms(render_s)
+            ),
+        ));
     }
     Ok(rows)
 }

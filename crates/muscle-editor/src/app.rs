@@ -148,7 +148,9 @@ impl EditorApp {
         egui::Panel::left("sliders")
             .default_size(340.0)
             .show(ui, |ui| sliders_ui::sliders_ui(ui, &self.state, &mut commands));
-        egui::CentralPanel::default().show(ui, |ui| {
+        // The central panel has no fill: the window is cleared to the view's background.
+        let central = egui::Frame::central_panel(ui.style()).fill(egui::Color32::TRANSPARENT);
+        egui::CentralPanel::default().frame(central).show(ui, |ui| {
             view_ui::view_toolbar_ui(ui, &mut view, &mut orbit);
             let frame = ViewFrame {
                 positions_cm: &self.shown.positions_cm,
@@ -266,5 +268,9 @@ impl EditorApp {
 impl eframe::App for EditorApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         EditorApp::ui(self, ui);
+    }
+
+    fn clear_color(&self, _visuals: &egui::Visuals) -> [f32; 4] {
+        view_ui::BACKGROUND.to_normalized_gamma_f32()
     }
 }

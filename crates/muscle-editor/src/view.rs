@@ -37,10 +37,16 @@ pub fn layer_colour(layer: TissueLayer) -> [u8; 3] {
 /// How a muscle is drawn.
 #[derive(Clone, Debug, PartialEq)]
 pub enum MuscleShape {
-    /// A linear muscle: from its bone attachment to its insertion on the skin.
+    /// A linear muscle: from its bone attachment to its insertion on the skin. The
+    /// attachment moves with the skull node nearest it, so the mandible's muscles follow
+    /// the jaw.
     Line {
-        /// Bone attachment (cm).
+        /// Bone attachment at rest (cm).
         origin_cm: [f32; 3],
+        /// The skull node nearest the attachment.
+        anchor_node: usize,
+        /// That node's rest position (cm).
+        anchor_rest_cm: [f32; 3],
         /// Insertion vertex.
         insertion_vertex: u32,
     },
@@ -82,7 +88,13 @@ impl FaceGeometry {
             .iter()
             .map(|m| match &m.kind {
                 MuscleKind::Linear { origin_cm, insertion_vertex } => {
-                    MuscleShape::Line { origin_cm: *origin_cm, insertion_vertex: *insertion_vertex }
+                    let anchor_node = nearest_skull_node(face, *origin_cm);
+                    MuscleShape::Line {
+                        origin_cm: *origin_cm,
+                        anchor_node,
+                        anchor_rest_cm: face.tissue.rest_positions_cm[anchor_node],
+                        insertion_vertex: *insertion_vertex,
+                    }
                 }
                 MuscleKind::Ring { vertices } => MuscleShape::Ring { vertices: vertices.clone() },
                 MuscleKind::Sphincter { centre_cm } => MuscleShape::Centre { centre_cm: *centre_cm },
@@ -108,6 +120,18 @@ impl FaceGeometry {
         };
         &positions_cm[start..start + n]
     }
+}
+
+/// The skull node of `face` nearest `point_cm` (at rest).
+fn nearest_skull_node(face: &Face, point_cm: [f32; 3]) -> usize {
+    let point = Vec3::from(point_cm);
+    (0..face.tissue.surface_count())
+        .map(|v| face.tissue.skull(v))
+        .min_by(|&a, &b| {
+            let distance = |node: usize| Vec3::from(face.tissue.rest_positions_cm[node]).distance_squared(point);
+            distance(a).total_cmp(&distance(b))
+        })
+        .unwrap_or(0)
 }
 
 /// What one frame of the view shows.
@@ -257,9 +281,11 @@ fn muscle_line_shapes(
         };
         let stroke = Stroke::new(width, colour);
         match shape {
-            MuscleShape::Line { origin_cm, insertion_vertex } => {
+            MuscleShape::Line { origin_cm, anchor_node, anchor_rest_cm, insertion_vertex } => {
+                let anchor_moved = Vec3::from(frame.positions_cm[*anchor_node]) - Vec3::from(*anchor_rest_cm);
+                let origin = (Vec3::from(*origin_cm) + anchor_moved).to_array();
                 let (Some(a), Some(b)) =
-                    (projector.project(*origin_cm), projector.project(skin_cm[*insertion_vertex as usize]))
+                    (projector.project(origin), projector.project(skin_cm[*insertion_vertex as usize]))
                 else {
                     continue;
                 };
