@@ -60,14 +60,7 @@ pub fn muscle_label(name: &str) -> String {
 /// The muscle on the other side by name (`x_left` ↔ `x_right`), or `None` for a muscle of
 /// the midline or one whose twin is not in `names`.
 pub fn twin_by_name(names: &[String], muscle: usize) -> Option<usize> {
-    let name = &names[muscle];
-    let other = if let Some(base) = name.strip_suffix("_left") {
-        format!("{base}_right")
-    } else if let Some(base) = name.strip_suffix("_right") {
-        format!("{base}_left")
-    } else {
-        return None;
-    };
+    let other = face::layout::mirror_name(&names[muscle])?;
     names.iter().position(|n| *n == other)
 }
 

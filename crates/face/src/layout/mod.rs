@@ -135,6 +135,16 @@ pub struct MuscleLayout {
 
 /// Largest force one muscle may apply (N); well above what any face needs.
 pub const MAX_MUSCLE_FORCE_N: f32 = 50.0;
+
+/// The name of a muscle's twin on the other side (`x_left` ↔ `x_right`); `None` for a name
+/// without a side.
+pub fn mirror_name(name: &str) -> Option<String> {
+    if let Some(base) = name.strip_suffix("_left") {
+        Some(format!("{base}_right"))
+    } else {
+        name.strip_suffix("_right").map(|base| format!("{base}_left"))
+    }
+}
 /// An attachment may lie at most this far outside the skull surface (cm): rounding.
 pub const SKULL_TOLERANCE_CM: f32 = 0.05;
 
@@ -226,15 +236,7 @@ impl MuscleLayout {
 
     /// The muscle on the other side: `x_left` ↔ `x_right`; a central muscle is its own mirror.
     pub fn mirror_muscle(&self, index: usize) -> usize {
-        let name = &self.muscles[index].name;
-        let other = if let Some(base) = name.strip_suffix("_left") {
-            format!("{base}_right")
-        } else if let Some(base) = name.strip_suffix("_right") {
-            format!("{base}_left")
-        } else {
-            return index;
-        };
-        self.index_of(&other).unwrap_or(index)
+        mirror_name(&self.muscles[index].name).and_then(|other| self.index_of(&other)).unwrap_or(index)
     }
 
     /// Indices of the muscles of `region`, in layout order.
