@@ -230,3 +230,60 @@ fn an_empty_folder_and_an_unreadable_frame_are_errors_naming_them() {
     assert!(error.contains("frame 0") && error.contains("frame_0.png"), "{error}");
     assert!(list_frames(Path::new("/nonexistent/frames").to_str().unwrap()).is_err());
 }
+
+fn muscle_names() -> Vec<String> {
+    ["frontalis_left", "frontalis_right", "zygomaticus"].map(String::from).to_vec()
+}
+
+fn muscle_csv(text: &str) -> Result<Vec<muscle_face::tracks::MuscleCsvRow>, String> {
+    let reader = Box::new(std::io::Cursor::new(text.to_owned()));
+    muscle_face::tracks::read_muscle_csv_from_reader(Path::new("m.csv"), reader, &muscle_names())
+        .map_err(|e| e.to_string())
+}
+
+#[test]
+fn muscle_curves_read_back_what_estimate_writes_with_marked_frames_as_none() {
+    let rows =
+        muscle_csv("frame,frontalis_left,frontalis_right,zygomaticus,jaw\n0,0,0,0,0\n2,,,,\n3,0.25,0.5,1,0.125\n")
+            .unwrap();
+    assert_eq!(rows.len(), 3);
+    assert_eq!(rows[0].0, 0);
+    assert_eq!(rows[1], (2, None), "empty values mark a frame that was not estimated");
+    let third = rows[2].1.as_ref().unwrap();
+    assert_eq!((third.contractions.clone(), third.jaw), (vec![0.25, 0.5, 1.0], 0.125));
+}
+
+#[test]
+fn the_shipped_marker_sample_truth_reads_as_muscle_curves_of_the_default_layout() {
+    let face = muscle_face::default_face().unwrap();
+    let names: Vec<String> = face.layout.muscles.iter().map(|m| m.name.clone()).collect();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/samples/markers-smile/truth_muscles.csv");
+    let rows = muscle_face::tracks::read_muscle_csv(&path, &names).unwrap();
+    assert_eq!(rows.len(), 30);
+    assert!(rows.iter().enumerate().all(|(i, (frame, v))| *frame == i && v.is_some()));
+    let peak = rows.iter().filter_map(|(_, v)| v.as_ref()).map(|v| v.contractions.iter().copied().fold(0.0, f32::max));
+    assert!(peak.fold(0.0, f32::max) > 0.3, "the smile contracts some muscle");
+}
+
+#[test]
+fn a_muscle_curves_file_of_another_layout_or_with_bad_values_is_refused_naming_the_line() {
+    let other = muscle_csv("frame,frontalis_left,orbicularis,zygomaticus,jaw\n0,0,0,0,0\n").unwrap_err();
+    assert!(
+        other.contains("m.csv:1") && other.contains("'orbicularis'") && other.contains("not of this layout"),
+        "{other}"
+    );
+    let short = muscle_csv("frame,frontalis_left,jaw\n").unwrap_err();
+    assert!(short.contains("not of this layout"), "{short}");
+    let header = "frame,frontalis_left,frontalis_right,zygomaticus,jaw\n";
+    let range = muscle_csv(&format!("{header}0,0,1.5,0,0\n")).unwrap_err();
+    assert!(
+        range.contains("m.csv:2") && range.contains("frontalis_right") && range.contains("outside [0, 1]"),
+        "{range}"
+    );
+    let text = muscle_csv(&format!("{header}0,0,x,0,0\n")).unwrap_err();
+    assert!(text.contains("'x' is not a number"), "{text}");
+    let order = muscle_csv(&format!("{header}3,0,0,0,0\n1,0,0,0,0\n")).unwrap_err();
+    assert!(order.contains("m.csv:3") && order.contains("must increase"), "{order}");
+    let fields = muscle_csv(&format!("{header}0,0,0\n")).unwrap_err();
+    assert!(fields.contains("expected 5 fields, found 3"), "{fields}");
+}

@@ -344,6 +344,85 @@ pub fn muscle_csv_row(frame: usize, muscles: &face::MuscleVector) -> String {
     row
 }
 
+/// One row of a muscle curves CSV: the frame and its vector, or `None` for a frame marked
+/// as not estimated (its values empty).
+pub type MuscleCsvRow = (usize, Option<face::MuscleVector>);
+
+/// Reads a muscle curves CSV (what [`muscle_csv_header`] and [`muscle_csv_row`] write, e.g.
+/// `estimate`'s muscles.csv) for a face whose muscles are `names`, in layout order. The
+/// header must name exactly those muscles and the jaw, in that order, so a file of another
+/// layout is refused; frames must increase; values lie in [0, 1].
+pub fn read_muscle_csv(path: &Path, names: &[String]) -> Result<Vec<MuscleCsvRow>, TracksError> {
+    read_muscle_csv_from(Lines::open(path)?, names)
+}
+
+/// [`read_muscle_csv`] from `reader`; `name` stands for the file in messages.
+pub fn read_muscle_csv_from_reader(
+    name: &Path,
+    reader: Box<dyn BufRead + Send>,
+    names: &[String],
+) -> Result<Vec<MuscleCsvRow>, TracksError> {
+    read_muscle_csv_from(Lines::new(name, reader), names)
+}
+
+fn read_muscle_csv_from(mut lines: Lines, names: &[String]) -> Result<Vec<MuscleCsvRow>, TracksError> {
+    let Some((_, header)) = lines.next()? else { return Err(lines.error(0, "the file is empty".into())) };
+    let columns: Vec<&str> = header.trim().trim_start_matches('\u{feff}').split(',').map(str::trim).collect();
+    let expected: Vec<&str> = std::iter::once("frame").chain(names.iter().map(String::as_str)).chain(["jaw"]).collect();
+    if columns != expected {
+        let problem = match columns.iter().zip(&expected).position(|(a, b)| a != b) {
+            Some(i) => format!(
+                "column {} is {}, where this face's layout has {}: the file is not of this layout",
+                i + 1,
+                quoted(columns[i]),
+                quoted(expected[i])
+            ),
+            None => format!(
+                "the header has {} columns, this face's layout {} (frame, {} muscles, jaw): the file is not of this layout",
+                columns.len(),
+                expected.len(),
+                names.len()
+            ),
+        };
+        return Err(lines.error(1, problem));
+    }
+    let mut rows: Vec<MuscleCsvRow> = Vec::new();
+    while let Some((number, line)) = lines.next()? {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let error = |problem: String| lines.error(number, problem);
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != expected.len() {
+            return Err(error(format!("expected {} fields, found {}", expected.len(), fields.len())));
+        }
+        let frame: usize = fields[0]
+            .parse()
+            .map_err(|_| error(format!("frame {} is not a non-negative integer", quoted(fields[0]))))?;
+        if let Some(&(last, _)) = rows.last()
+            && frame <= last
+        {
+            return Err(error(format!("frame {frame} follows frame {last}: frames must increase")));
+        }
+        let values = &fields[1..];
+        if values.iter().all(|v| v.is_empty()) {
+            rows.push((frame, None));
+            continue;
+        }
+        let mut parsed = Vec::with_capacity(values.len());
+        for (column, text) in expected[1..].iter().zip(values) {
+            let value: f32 = text.parse().map_err(|_| error(format!("{column}: {} is not a number", quoted(text))))?;
+            if !(0.0..=1.0).contains(&value) {
+                return Err(error(format!("{column}: {value} is outside [0, 1]")));
+            }
+            parsed.push(value);
+        }
+        let jaw = parsed.pop().unwrap_or(0.0);
+        rows.push((frame, Some(face::MuscleVector { contractions: parsed, jaw })));
+    }
+    Ok(rows)
+}
+
 /// Appends `value` with `decimals` decimals (at most 6), the text `format!("{value:.6}")`
 /// writes, in a tenth of its time (the output files hold a number per vertex per frame). An
 /// f32 times 10^6 or less is exact in f64 (24 + 20 bits), so rounding that product half to
