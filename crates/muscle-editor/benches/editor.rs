@@ -46,16 +46,16 @@ fn main() -> anyhow::Result<()> {
     let mut rows: Vec<(String, String)> = Vec::new();
 
     let zygomaticus = ["zygomaticus_major_left", "zygomaticus_major_right"]
-        .map(|n| setup.face.layout.index_of(n).expect("the default layout has zygomaticus major"));
+        .map(|n| setup.model.face.layout.index_of(n).expect("the default layout has zygomaticus major"));
     let vector_at = |value: f32| {
-        let mut v = MuscleVector::neutral(&setup.face.layout);
+        let mut v = MuscleVector::neutral(&setup.model.face.layout);
         for &i in &zygomaticus {
             v.contractions[i] = value;
         }
         v
     };
 
-    let mut worker = SettleWorker::spawn(setup.face.clone(), backend, || {});
+    let mut worker = SettleWorker::spawn(setup.model.face.clone(), backend, || {});
     let mut latencies_ms = Vec::new();
     let mut steps = Vec::new();
     for k in 1..=50 {
@@ -88,8 +88,8 @@ fn main() -> anyhow::Result<()> {
         format!("{:.1} ms", percentile(&drag_ms, 0.95)),
     ));
 
-    let geometry = FaceGeometry::new(&setup.face, &setup.feature_points);
-    let positions = setup.face.tissue.rest_positions_cm.clone();
+    let geometry = FaceGeometry::new(&setup.model.face, &setup.model.features);
+    let positions = setup.model.face.tissue.rest_positions_cm.clone();
     let muscles = vector_at(0.5);
     let rect = egui::Rect::from_min_size(egui::pos2(350.0, 30.0), egui::vec2(1000.0, 900.0));
     let everything = ViewOptions {

@@ -1,16 +1,49 @@
-//! The [`eframe::App`]: wires the panels to the state, the state to the settle thread, and
-//! the file commands to the dialog and the disk. It holds no logic of its own beyond that.
+//! The [`eframe::App`]: wires the panels to the state, the state to the settle thread and
+//! the jobs, and the file commands to the dialog and the disk. It holds no logic of its own
+//! beyond that, and the playback clock.
 
+use crate::estimation::{self, PhotoEstimate};
 use crate::file_dialog::{DialogOutcome, FileDialog, TypedPath};
+use crate::jobs::Job;
 use crate::state::frame_clock::FrameClock;
-use crate::state::{Command, EditorState, FileAction, FilePurpose, Message, PathPrompt};
+use crate::state::photo::PhotoRole;
+use crate::state::reference::{Reference, ReferenceLayout};
+use crate::state::timeline::Timeline;
+use crate::state::{AppAction, Command, EditorState, FilePurpose, Message, PathPrompt, TissueLayer};
+use crate::ui::reference_ui::ReferenceFrame;
 use crate::ui::status_ui::Status;
-use crate::ui::{file_ui, menu_ui, shortcuts, sliders_ui, status_ui, view_ui};
+use crate::ui::{file_ui, menu_ui, photo_ui, reference_ui, shortcuts, sliders_ui, status_ui, timeline_ui, view_ui};
 use crate::view::{FaceGeometry, ViewFrame};
 use crate::worker::{Reply, SettleWorker};
 use crate::{EditorSetup, files};
 use face::MuscleVector;
+use muscle_face::estimate::Model;
 use std::path::PathBuf;
+use std::sync::Arc;
+
+/// What a job ends with.
+#[derive(Debug)]
+pub enum JobOutcome {
+    /// The photograph pair estimated.
+    Photos(anyhow::Result<PhotoEstimate>),
+    /// A sequence opened.
+    Sequence(anyhow::Result<Timeline>),
+    /// A file written.
+    Exported(anyhow::Result<PathBuf>),
+}
+
+/// The image of the photograph or frame shown, on the GPU.
+struct ImageTexture {
+    key: String,
+    texture: Option<egui::TextureHandle>,
+}
+
+/// Where playing started: the time (s) and the frame number at that time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Playback {
+    started_s: f64,
+    from_frame: f64,
+}
 
 /// The face on screen: the last settled positions and the vector they were settled for.
 #[derive(Clone, Debug, PartialEq)]
@@ -49,6 +82,12 @@ pub struct EditorApp {
     dialog: Box<dyn FileDialog>,
     last_folder: PathBuf,
     screenshot: Option<PendingScreenshot>,
+    model: Model,
+    backend: gpu::Backend,
+    notify: Arc<dyn Fn() + Send + Sync>,
+    job: Option<Job<JobOutcome>>,
+    image: Option<ImageTexture>,
+    playback: Option<Playback>,
 }
 
 impl std::fmt::Debug for EditorApp {
@@ -60,14 +99,18 @@ impl std::fmt::Debug for EditorApp {
 impl EditorApp {
     /// The editor for `setup`, with the face at rest; `notify` is called from the settle
     /// thread when a solve is done (pass `egui::Context::request_repaint`).
-    pub fn new(setup: EditorSetup, notify: impl Fn() + Send + 'static) -> Self {
-        let EditorSetup { face, presets, feature_points, backend, backend_notice } = setup;
-        let state = EditorState::for_layout(&face.layout, &presets);
-        let geometry = FaceGeometry::new(&face, &feature_points);
+    pub fn new(setup: EditorSetup, notify: impl Fn() + Send + Sync + 'static) -> Self {
+        let EditorSetup { model, presets, backend, backend_notice } = setup;
+        let face = model.face.clone();
+        let mut state = EditorState::for_layout(&face.layout, &presets);
+        state.rest_surface_cm = face.tissue.rest_positions_cm[..face.tissue.surface_count()].to_vec();
+        let geometry = FaceGeometry::new(&face, &model.features);
         let neutral = MuscleVector::neutral(&face.layout);
         let shown = Shown { request: 0, muscles: neutral.clone(), positions_cm: face.tissue.rest_positions_cm.clone() };
         let status = Status { solver_backend: backend.describe(), backend_notice, ..Status::default() };
-        let worker = SettleWorker::spawn(face, backend, notify);
+        let notify: Arc<dyn Fn() + Send + Sync> = Arc::new(notify);
+        let worker_notify = notify.clone();
+        let worker = SettleWorker::spawn(face, backend, move || worker_notify());
         Self {
             state,
             geometry,
@@ -81,7 +124,23 @@ impl EditorApp {
             dialog: Box::new(TypedPath),
             last_folder: std::env::current_dir().unwrap_or_default(),
             screenshot: None,
+            model,
+            backend,
+            notify,
+            job: None,
+            image: None,
+            playback: None,
         }
+    }
+
+    /// Whether a job (an estimation, an export) is running.
+    pub fn is_busy(&self) -> bool {
+        self.job.is_some()
+    }
+
+    /// The skin on screen (cm), one position per surface vertex.
+    pub fn shown_skin_cm(&self) -> &[[f32; 3]] {
+        self.geometry.layer_positions(&self.shown.positions_cm, TissueLayer::Epidermis)
     }
 
     /// Uses `dialog` to choose files.
@@ -139,35 +198,179 @@ impl EditorApp {
         self.status.settling = self.answered < self.worker.last_request();
 
         let mut commands = Vec::new();
-        shortcuts::shortcut_commands(&ctx, &mut commands);
+        self.poll_job(&mut commands);
+        self.play(&ctx, &mut commands);
+        let playing = self.state.timeline.as_ref().map(|t| t.playing);
+        shortcuts::shortcut_commands(&ctx, playing, &mut commands);
         let (mut view, mut orbit) = (self.state.view, self.state.orbit);
+        let busy = self.job.is_some();
+        let job = self.job.as_ref().map(|job| (job.label.as_str(), job.progress(), job.is_stopping()));
         egui::Panel::top("menu").show(ui, |ui| menu_ui::menu_ui(ui, &self.state, &mut view, &mut orbit, &mut commands));
         egui::Panel::bottom("status").show(ui, |ui| {
-            status_ui::status_ui(ui, &self.status, self.state.message.as_ref(), &mut commands);
+            status_ui::status_ui(ui, &self.status, self.state.message.as_ref(), job, &mut commands);
         });
+        if self.state.timeline.is_some() {
+            egui::Panel::bottom("timeline")
+                .resizable(true)
+                .default_size(220.0)
+                .show(ui, |ui| timeline_ui::timeline_ui(ui, &self.state, busy, &mut commands));
+        }
         egui::Panel::left("sliders")
             .default_size(340.0)
             .show(ui, |ui| sliders_ui::sliders_ui(ui, &self.state, &mut commands));
+        let texture = self.reference_texture(&ctx, &mut commands);
+        let skin = self.geometry.layer_positions(&self.shown.positions_cm, TissueLayer::Epidermis);
+        egui::Panel::right("estimation").default_size(300.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| photo_ui::photo_ui(ui, &self.state, busy, skin, &mut commands));
+        });
         // The central panel has no fill: the window is cleared to the view's background.
         let central = egui::Frame::central_panel(ui.style()).fill(egui::Color32::TRANSPARENT);
         egui::CentralPanel::default().frame(central).show(ui, |ui| {
-            view_ui::view_toolbar_ui(ui, &mut view, &mut orbit);
+            let reference = self.state.reference();
+            view_ui::view_toolbar_ui(ui, &mut view, &mut orbit, reference.is_some());
             let frame = ViewFrame {
                 positions_cm: &self.shown.positions_cm,
                 muscles: &self.shown.muscles,
                 options: &view,
                 hovered: self.state.hovered,
             };
-            view_ui::view_ui(ui, &self.geometry, &frame, &mut orbit);
+            let layout = if reference.is_some() { view.reference_layout } else { ReferenceLayout::Face };
+            let reference_frame = reference.map(|reference| ReferenceFrame {
+                reference,
+                texture: texture.as_ref(),
+                skin_cm: skin,
+                options: &view,
+            });
+            match (layout, reference_frame) {
+                (ReferenceLayout::Overlay, Some(r)) => {
+                    reference_ui::reference_ui(ui, &self.geometry, &r, &mut commands)
+                }
+                (ReferenceLayout::SideBySide, Some(r)) => {
+                    let rect = ui.available_rect_before_wrap();
+                    let (left, right) = rect.split_left_right_at_fraction(0.5);
+                    ui.scope_builder(egui::UiBuilder::new().max_rect(left), |ui| {
+                        reference_ui::reference_ui(ui, &self.geometry, &r, &mut commands);
+                    });
+                    ui.scope_builder(egui::UiBuilder::new().max_rect(right), |ui| {
+                        view_ui::view_ui(ui, &self.geometry, &frame, &mut orbit);
+                    });
+                }
+                _ => view_ui::view_ui(ui, &self.geometry, &frame, &mut orbit),
+            }
         });
         file_ui::file_ui(&ctx, self.state.prompt.as_ref(), &mut commands);
         (self.state.view, self.state.orbit) = (view, orbit);
         for command in commands {
             self.apply(&ctx, command);
         }
-        if self.screenshot.is_some() || self.status.settling {
+        let playing = self.state.timeline.as_ref().is_some_and(|t| t.playing);
+        if self.screenshot.is_some() || self.status.settling || playing {
             ctx.request_repaint();
         }
+    }
+
+    /// While the timeline plays, moves the playhead with the clock (looping at the end).
+    fn play(&mut self, ctx: &egui::Context, commands: &mut Vec<Command>) {
+        let Some(timeline) = self.state.timeline.as_ref().filter(|t| t.playing) else {
+            self.playback = None;
+            return;
+        };
+        let now = ctx.input(|i| i.time);
+        let playback = *self
+            .playback
+            .get_or_insert(Playback { started_s: now, from_frame: timeline.current_frame().frame as f64 });
+        let (first, last) = (timeline.frames[0].frame as f64, timeline.frames[timeline.frames.len() - 1].frame as f64);
+        let mut frame = playback.from_frame + (now - playback.started_s) * f64::from(timeline.fps);
+        if frame > last + 0.5 {
+            // Loop: start again from the first frame now.
+            self.playback = Some(Playback { started_s: now, from_frame: first });
+            frame = first;
+        }
+        let index = timeline.index_near(frame);
+        if index != timeline.current {
+            commands.push(Command::SetFrame(index));
+        }
+    }
+
+    /// The texture of the photograph or frame shown, loading it when it changed.
+    fn reference_texture(&mut self, ctx: &egui::Context, commands: &mut Vec<Command>) -> Option<egui::TextureHandle> {
+        enum Source<'a> {
+            Memory(&'a Arc<image::RgbImage>),
+            File(&'a std::path::Path),
+        }
+        let source = match &self.state.timeline {
+            Some(timeline) => timeline.current_frame().image_path.as_deref().map(Source::File),
+            None => self.state.photos.shown_reference().and_then(|r| r.image.as_ref()).map(Source::Memory),
+        }?;
+        let key = match &source {
+            Source::Memory(image) => format!("photo {:p}", Arc::as_ptr(image)),
+            Source::File(path) => path.display().to_string(),
+        };
+        if self.image.as_ref().is_none_or(|i| i.key != key) {
+            let image = match source {
+                Source::Memory(image) => Ok(image.clone()),
+                Source::File(path) => files::read_image(path).map(Arc::new),
+            };
+            let texture = match image {
+                Ok(image) => {
+                    let size = [image.width() as usize, image.height() as usize];
+                    let colour = egui::ColorImage::from_rgb(size, image.as_raw());
+                    Some(ctx.load_texture("reference", colour, egui::TextureOptions::LINEAR))
+                }
+                Err(message) => {
+                    commands.push(Command::ShowMessage(Message::error(message)));
+                    None
+                }
+            };
+            self.image = Some(ImageTexture { key, texture });
+        }
+        self.image.as_ref().and_then(|i| i.texture.clone())
+    }
+
+    /// Starts `work` as the job, unless one is running.
+    fn start_job(
+        &mut self,
+        label: &str,
+        work: impl FnOnce(&mut crate::jobs::JobProgress) -> JobOutcome + Send + 'static,
+    ) {
+        if self.job.is_some() {
+            self.state.message = Some(Message::error("wait for the job running to end, or stop it"));
+            return;
+        }
+        self.job = Some(Job::start(label, self.notify.clone(), work));
+    }
+
+    /// Takes the job's outcome, if it has ended, as commands and a message.
+    fn poll_job(&mut self, commands: &mut Vec<Command>) {
+        let Some(job) = &self.job else { return };
+        let Some(outcome) = job.try_finish() else { return };
+        let label = job.label.clone();
+        self.job = None;
+        let message = match outcome {
+            Err(()) => Message::error(format!("{label}: the job stopped without an answer")),
+            Ok(JobOutcome::Photos(Ok(estimate))) => {
+                let text = format!(
+                    "estimated the expression: feature points {:.2} px from the photograph on average",
+                    estimate.feature_error_px
+                );
+                commands.push(Command::PhotosEstimated {
+                    neutral: Box::new(estimate.neutral),
+                    expression: Box::new(estimate.expression),
+                    muscles: estimate.muscles,
+                });
+                Message::info(text)
+            }
+            Ok(JobOutcome::Sequence(Ok(timeline))) => {
+                let text = format!("opened {}: {} frames estimated", timeline.name, timeline.frames.len());
+                commands.push(Command::OpenTimeline(Box::new(timeline)));
+                Message::info(text)
+            }
+            Ok(JobOutcome::Exported(Ok(path))) => Message::info(format!("saved {}", path.display())),
+            Ok(JobOutcome::Photos(Err(e)) | JobOutcome::Sequence(Err(e)) | JobOutcome::Exported(Err(e))) => {
+                Message::error(format!("{label}: {e:#}"))
+            }
+        };
+        commands.push(Command::ShowMessage(message));
     }
 
     fn receive_replies(&mut self) {
@@ -194,19 +397,46 @@ impl EditorApp {
         }
     }
 
-    fn file_action(&mut self, ctx: &egui::Context, action: FileAction) {
+    fn file_action(&mut self, ctx: &egui::Context, action: AppAction) {
         match action {
-            FileAction::Choose(purpose) => {
+            AppAction::EstimatePhotos => {
+                let photos = &self.state.photos;
+                let image = |role| photos.get(role).and_then(|p| p.reference.image.clone());
+                let (Some(neutral), Some(expression)) = (image(PhotoRole::Neutral), image(PhotoRole::Expression))
+                else {
+                    let why = photos.not_ready().unwrap_or("open both photographs first");
+                    self.state.message = Some(Message::error(format!("cannot estimate: {why}")));
+                    return;
+                };
+                let landmarks = photos.landmarks.clone();
+                let (model, backend) = (self.model.clone(), self.backend);
+                self.start_job("Estimating the photographs", move |progress| {
+                    JobOutcome::Photos(estimation::estimate_photos(
+                        &model,
+                        backend,
+                        &neutral,
+                        &expression,
+                        landmarks.as_deref(),
+                        progress,
+                    ))
+                });
+            }
+            AppAction::CancelJob => {
+                if let Some(job) = &self.job {
+                    job.stop();
+                }
+            }
+            AppAction::Choose(purpose) => {
                 let suggested = self.last_folder.join(purpose.default_file_name());
                 match self.dialog.choose(purpose, &suggested) {
-                    DialogOutcome::Picked(path) => self.file_action(ctx, FileAction::Use { purpose, path }),
+                    DialogOutcome::Picked(path) => self.file_action(ctx, AppAction::Use { purpose, path }),
                     DialogOutcome::Cancelled => {}
                     DialogOutcome::Unavailable => {
                         self.state.prompt = Some(PathPrompt { purpose, path: suggested.display().to_string() });
                     }
                 }
             }
-            FileAction::Use { purpose, path } => {
+            AppAction::Use { purpose, path } => {
                 if let Some(folder) = path.parent().filter(|f| !f.as_os_str().is_empty()) {
                     self.last_folder = folder.to_path_buf();
                 }
@@ -228,6 +458,74 @@ impl EditorApp {
                         self.screenshot =
                             Some(PendingScreenshot { path, frames_left: SCREENSHOT_DELAY_FRAMES, image: None });
                         ctx.request_repaint();
+                    }
+                    FilePurpose::OpenNeutralPhoto | FilePurpose::OpenExpressionPhoto => {
+                        let role = if purpose == FilePurpose::OpenNeutralPhoto {
+                            PhotoRole::Neutral
+                        } else {
+                            PhotoRole::Expression
+                        };
+                        match files::read_image(&path) {
+                            Ok(image) => {
+                                let label = format!("{} photograph {}", role.label(), files::file_name(&path));
+                                let reference = Reference::photo(label, Arc::new(image));
+                                self.apply(ctx, Command::SetPhoto(role, Box::new(reference), path.clone()));
+                                if self.state.view.reference_layout == ReferenceLayout::Face {
+                                    self.state.view.reference_layout = ReferenceLayout::SideBySide;
+                                }
+                                self.state.message = Some(Message::info(format!("opened {}", path.display())));
+                            }
+                            Err(message) => self.state.message = Some(Message::error(message)),
+                        }
+                    }
+                    FilePurpose::OpenPhotoLandmarks => match estimation::landmark_format(&path) {
+                        Ok(_) => {
+                            self.apply(ctx, Command::SetPhotoLandmarks(Some(path.clone())));
+                            self.state.message =
+                                Some(Message::info(format!("the photographs' points come from {}", path.display())));
+                        }
+                        Err(e) => self.state.message = Some(Message::error(format!("{e:#}"))),
+                    },
+                    FilePurpose::OpenSequence => {
+                        let (model, backend) = (self.model.clone(), self.backend);
+                        self.start_job(&format!("Opening {}", files::file_name(&path)), move |progress| {
+                            JobOutcome::Sequence(estimation::open_sequence(&model, backend, &path, progress))
+                        });
+                    }
+                    FilePurpose::ExportObj | FilePurpose::ExportGltf => {
+                        let skin = self.shown_skin_cm();
+                        let written = files::export_face(
+                            &path,
+                            purpose == FilePurpose::ExportGltf,
+                            skin,
+                            &self.geometry.triangles,
+                        );
+                        self.state.message = Some(match written {
+                            Ok(()) => Message::info(format!("saved {}", path.display())),
+                            Err(message) => Message::error(message),
+                        });
+                    }
+                    FilePurpose::ExportCurves => {
+                        let Some(timeline) = &self.state.timeline else { return };
+                        let text =
+                            timeline.muscle_curves_csv(&muscle_face::tracks::muscle_csv_header(&self.model.face));
+                        self.state.message = Some(match muscle_face::output::write_file(&path, text.as_bytes()) {
+                            Ok(()) => Message::info(format!("saved {}", path.display())),
+                            Err(e) => Message::error(format!("cannot save {}: {e:#}", path.display())),
+                        });
+                    }
+                    FilePurpose::ExportAnimation => {
+                        let Some(timeline) = &self.state.timeline else { return };
+                        let vectors: Vec<MuscleVector> =
+                            (0..timeline.frames.len()).map(|i| timeline.muscles(i)).collect();
+                        let (name, fps) = (timeline.name.clone(), timeline.fps);
+                        let (face, backend) = (self.model.face.clone(), self.backend);
+                        let triangles = self.geometry.triangles.clone();
+                        self.start_job("Exporting the animation", move |progress| {
+                            JobOutcome::Exported(files::export_animation(
+                                &path, &name, &face, backend, &vectors, &triangles, fps, progress,
+                            ))
+                        });
                     }
                 }
             }

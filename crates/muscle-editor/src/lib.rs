@@ -5,6 +5,8 @@
 //! * [`worker`]: the settle thread, which owns the solver so the UI never waits for it.
 //! * [`view`]: the settled face projected and shaded into an egui mesh, and its overlays.
 //! * [`ui`]: one file per panel; each draws from the state and sends commands.
+//! * [`estimation`]: estimating photographs and sequences, and settling a timeline for
+//!   export, without a window; [`jobs`] runs them off the UI thread.
 //! * [`app`]: the [`eframe::App`] that wires them together; [`files`] and [`file_dialog`]:
 //!   the disk and choosing a file.
 //!
@@ -12,8 +14,10 @@
 //! else.
 
 pub mod app;
+pub mod estimation;
 pub mod file_dialog;
 pub mod files;
+pub mod jobs;
 pub mod state;
 pub mod ui;
 pub mod view;
@@ -24,12 +28,10 @@ pub use app::EditorApp;
 /// What the editor is started with.
 #[derive(Debug)]
 pub struct EditorSetup {
-    /// The face.
-    pub face: face::Face,
+    /// The face, its feature points and the networks that estimate it.
+    pub model: muscle_face::estimate::Model,
     /// Its presets.
     pub presets: face::Presets,
-    /// Its feature points.
-    pub feature_points: face::FeaturePoints,
     /// Where the solver runs.
     pub backend: gpu::Backend,
     /// Why the backend is not the one asked for, if it is not.
@@ -37,13 +39,12 @@ pub struct EditorSetup {
 }
 
 impl EditorSetup {
-    /// The default face, presets and feature points (built in, or from `MUSCLE_FACE_ASSETS`)
-    /// solved on `backend`.
+    /// The default model and presets (built in, or from `MUSCLE_FACE_ASSETS`) solved on
+    /// `backend`.
     pub fn default_face(backend: gpu::Backend, backend_notice: Option<String>) -> anyhow::Result<Self> {
-        let face = muscle_face::default_face()?;
-        let presets = muscle_face::default_presets(&face)?;
-        let feature_points = muscle_face::default_feature_points(&face)?;
-        Ok(Self { face, presets, feature_points, backend, backend_notice })
+        let model = muscle_face::default_model()?;
+        let presets = muscle_face::default_presets(&model.face)?;
+        Ok(Self { model, presets, backend, backend_notice })
     }
 }
 

@@ -7,21 +7,30 @@
 //! out, so every change of the muscle vector goes through one place (and undo sees it). What
 //! only changes how the face is looked at ([`ViewOptions`], [`Orbit`]) the view panel sets
 //! directly. Files are the app's business: a command that needs one comes back from
-//! [`EditorState::apply`] as a [`FileAction`].
+//! [`EditorState::apply`] as an [`AppAction`].
 //!
-//! The edited vector is one pose; a sequence of them (a timeline) and a photograph behind
-//! the face are meant to sit beside it here as more plain fields.
+//! Beside the edited vector sit the photographs it is compared with ([`photo`]) and a
+//! sequence on a timeline ([`timeline`]); with a timeline open, the edited vector is the
+//! playhead's frame, an edit is kept as that frame's, and undo returns to the frame it was
+//! made on.
 
 pub mod frame_clock;
 pub mod history;
 pub mod muscle_file;
 pub mod orbit;
+pub mod photo;
+pub mod reference;
+pub mod timeline;
 
 use face::{MuscleLayout, MuscleVector, PresetGroup, Presets, Region};
+use glam::Vec2;
 use history::History;
 use muscle_file::MuscleFileError;
 use orbit::Orbit;
+use photo::{PhotoPair, PhotoRole};
+use reference::{Fit, Reference, ReferenceLayout};
 use std::path::PathBuf;
+use timeline::Timeline;
 
 /// What the editor knows of one muscle.
 #[derive(Clone, Debug, PartialEq)]
@@ -102,7 +111,7 @@ impl TissueLayer {
 }
 
 /// What the view draws besides the shaded face.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ViewOptions {
     /// The layer drawn.
     pub layer: TissueLayer,
@@ -114,6 +123,14 @@ pub struct ViewOptions {
     pub muscle_lines: bool,
     /// The jaw's pivot and axis.
     pub jaw_pivot: bool,
+    /// Whether and where the photograph or frame is shown.
+    pub reference_layout: ReferenceLayout,
+    /// The photograph's opacity, 0 to 1.
+    pub photo_opacity: f32,
+    /// The opacity of the face drawn over the photograph, 0 to 1.
+    pub face_opacity: f32,
+    /// The measured points and their errors over the photograph.
+    pub point_errors: bool,
 }
 
 impl Default for ViewOptions {
@@ -124,6 +141,10 @@ impl Default for ViewOptions {
             feature_points: false,
             muscle_lines: false,
             jaw_pivot: false,
+            reference_layout: ReferenceLayout::Face,
+            photo_opacity: 1.0,
+            face_opacity: 0.5,
+            point_errors: true,
         }
     }
 }
@@ -167,6 +188,24 @@ pub enum FilePurpose {
     SaveMuscles,
     /// Writing a PNG of the window.
     SaveScreenshot,
+    /// Reading the neutral photograph (PNG or JPEG).
+    OpenNeutralPhoto,
+    /// Reading the expression photograph.
+    OpenExpressionPhoto,
+    /// Reading the photographs' landmarks (tracks CSV or OpenFace CSV; its first frame is the
+    /// neutral photograph's, its last the expression's).
+    OpenPhotoLandmarks,
+    /// Reading a sequence: a folder of frames, a tracks or OpenFace CSV, or an `estimate`
+    /// result folder.
+    OpenSequence,
+    /// Writing the face as OBJ.
+    ExportObj,
+    /// Writing the face as binary glTF.
+    ExportGltf,
+    /// Writing the timeline as a binary glTF animation.
+    ExportAnimation,
+    /// Writing the timeline's muscle curves CSV.
+    ExportCurves,
 }
 
 impl FilePurpose {
@@ -176,7 +215,27 @@ impl FilePurpose {
             FilePurpose::OpenMuscles => "Open muscle vector",
             FilePurpose::SaveMuscles => "Save muscle vector",
             FilePurpose::SaveScreenshot => "Save screenshot",
+            FilePurpose::OpenNeutralPhoto => "Open neutral photograph",
+            FilePurpose::OpenExpressionPhoto => "Open expression photograph",
+            FilePurpose::OpenPhotoLandmarks => "Open the photographs' landmarks",
+            FilePurpose::OpenSequence => "Open sequence",
+            FilePurpose::ExportObj => "Export face as OBJ",
+            FilePurpose::ExportGltf => "Export face as glTF",
+            FilePurpose::ExportAnimation => "Export animation as glTF",
+            FilePurpose::ExportCurves => "Export muscle curves",
         }
+    }
+
+    /// Whether the file is read (else written).
+    pub fn reads(self) -> bool {
+        matches!(
+            self,
+            FilePurpose::OpenMuscles
+                | FilePurpose::OpenNeutralPhoto
+                | FilePurpose::OpenExpressionPhoto
+                | FilePurpose::OpenPhotoLandmarks
+                | FilePurpose::OpenSequence
+        )
     }
 
     /// The file name offered first.
@@ -184,6 +243,14 @@ impl FilePurpose {
         match self {
             FilePurpose::OpenMuscles | FilePurpose::SaveMuscles => "muscles.json",
             FilePurpose::SaveScreenshot => "screenshot.png",
+            FilePurpose::OpenNeutralPhoto => "neutral.png",
+            FilePurpose::OpenExpressionPhoto => "expression.png",
+            FilePurpose::OpenPhotoLandmarks => "landmarks.csv",
+            FilePurpose::OpenSequence => "",
+            FilePurpose::ExportObj => "face.obj",
+            FilePurpose::ExportGltf => "face.glb",
+            FilePurpose::ExportAnimation => "animation.glb",
+            FilePurpose::ExportCurves => "muscles.csv",
         }
     }
 }
@@ -197,9 +264,13 @@ pub struct PathPrompt {
     pub path: String,
 }
 
-/// File work a command asks of the app.
+/// Work a command asks of the app: files, and estimation, which runs off the UI thread.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum FileAction {
+pub enum AppAction {
+    /// Estimate the expression photograph's muscles from the photograph pair.
+    EstimatePhotos,
+    /// Stop the estimation or export running.
+    CancelJob,
     /// Choose a file for `purpose` (a dialog or the path prompt).
     Choose(FilePurpose),
     /// Use the file at `path` for `purpose`.
@@ -248,11 +319,61 @@ pub enum Command {
     /// The path prompt is closed without a file.
     ClosePrompt,
     /// Asks the app for file work.
-    File(FileAction),
+    App(AppAction),
     /// Shows a message in the status bar.
     ShowMessage(Message),
     /// Clears the message.
     DismissMessage,
+    /// Puts a photograph in its place (replacing the one there and its fit).
+    SetPhoto(PhotoRole, Box<Reference>, PathBuf),
+    /// Shows the neutral or the expression photograph.
+    ShowPhoto(PhotoRole),
+    /// Uses a landmark file for the photographs (or none).
+    SetPhotoLandmarks(Option<PathBuf>),
+    /// Drops the pins on the shown photograph where the face at rest would be, to fit the
+    /// face by hand.
+    PlacePins,
+    /// Moves pin `pin` of the shown photograph to `to_px`, and refits its camera.
+    MovePin {
+        /// The pin.
+        pin: usize,
+        /// Where to (px).
+        to_px: Vec2,
+    },
+    /// An estimate of the photographs came in: their fits, and the expression's muscles
+    /// (one undo step).
+    PhotosEstimated {
+        /// The neutral photograph's measured points and fit.
+        neutral: Box<(std::collections::BTreeMap<u32, Vec2>, Fit)>,
+        /// The expression photograph's.
+        expression: Box<(std::collections::BTreeMap<u32, Vec2>, Fit)>,
+        /// The expression's estimated muscles.
+        muscles: MuscleVector,
+    },
+    /// Opens a sequence on the timeline, at its first frame.
+    OpenTimeline(Box<Timeline>),
+    /// Closes the timeline.
+    CloseTimeline,
+    /// Moves the playhead to frame `index` of the timeline.
+    SetFrame(usize),
+    /// Starts or stops playing.
+    SetPlaying(bool),
+    /// Sets the timeline's smoothing (frames).
+    SetSmoothing(f32),
+    /// Gives the playhead's frame back to its curve, dropping its edit (one undo step).
+    RevertFrame,
+}
+
+/// What undo returns to: the vector and, on a timeline, the frame it was the vector of and
+/// whether that frame was edited.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pose {
+    /// The vector.
+    pub muscles: MuscleVector,
+    /// The timeline frame (an index), if a timeline was open.
+    pub frame: Option<usize>,
+    /// Whether that frame held an edit.
+    pub edited: bool,
 }
 
 /// The editor's state; see the module documentation.
@@ -269,7 +390,7 @@ pub struct EditorState {
     /// The vector being edited.
     pub muscles: MuscleVector,
     /// Undo and redo.
-    pub history: History,
+    pub history: History<Pose>,
     /// Whether moving a muscle moves its twin on the other side.
     pub mirror_link: bool,
     /// The slider filter's text.
@@ -284,6 +405,12 @@ pub struct EditorState {
     pub message: Option<Message>,
     /// The path being typed, when a file is being chosen without a native dialog.
     pub prompt: Option<PathPrompt>,
+    /// The photographs.
+    pub photos: PhotoPair,
+    /// The sequence on the timeline, if one is open.
+    pub timeline: Option<Timeline>,
+    /// The skin at rest (cm), where pins start and what they are fitted to.
+    pub rest_surface_cm: Vec<[f32; 3]>,
 }
 
 impl EditorState {
@@ -316,6 +443,9 @@ impl EditorState {
             orbit: Orbit::front(),
             message: None,
             prompt: None,
+            photos: PhotoPair::default(),
+            timeline: None,
+            rest_surface_cm: Vec::new(),
         }
     }
 
@@ -328,6 +458,32 @@ impl EditorState {
             .map(|p| PresetEntry { name: p.name.clone(), group: p.group, muscles: p.muscles.clone() })
             .collect();
         Self::new(muscles, presets)
+    }
+
+    /// The photograph or frame the face is compared with: the timeline's frame at the
+    /// playhead, else the photograph shown.
+    pub fn reference(&self) -> Option<&Reference> {
+        match &self.timeline {
+            Some(timeline) => Some(&timeline.current_frame().reference),
+            None => self.photos.shown_reference(),
+        }
+    }
+
+    /// What undo would return to now.
+    pub fn pose(&self) -> Pose {
+        let frame = self.timeline.as_ref().map(|t| t.current);
+        let edited = self.timeline.as_ref().is_some_and(|t| t.current_frame().edit.is_some());
+        Pose { muscles: self.muscles.clone(), frame, edited }
+    }
+
+    /// The pose of timeline frame `frame` as it is now (the playhead's pose without one).
+    fn pose_of(&self, frame: Option<usize>) -> Pose {
+        match (&self.timeline, frame) {
+            (Some(timeline), Some(f)) if f < timeline.frames.len() && f != timeline.current => {
+                Pose { muscles: timeline.muscles(f), frame: Some(f), edited: timeline.frames[f].edit.is_some() }
+            }
+            _ => self.pose(),
+        }
     }
 
     /// The layout's muscle names, in order.
@@ -372,7 +528,7 @@ impl EditorState {
     }
 
     /// Carries out `command`; file work comes back for the app to do.
-    pub fn apply(&mut self, command: Command) -> Option<FileAction> {
+    pub fn apply(&mut self, command: Command) -> Option<AppAction> {
         match command {
             Command::SetContraction { muscle, value } => {
                 if muscle < self.muscles.contractions.len() {
@@ -390,8 +546,11 @@ impl EditorState {
                 let opening = clamp_unit(opening);
                 self.edit(|v| v.jaw = opening);
             }
-            Command::BeginGesture => self.history.begin_gesture(&self.muscles),
-            Command::EndGesture => self.history.end_gesture(&self.muscles),
+            Command::BeginGesture => {
+                let pose = self.pose();
+                self.history.begin_gesture(&pose);
+            }
+            Command::EndGesture => self.end_gesture(),
             Command::ApplyPreset(index) => {
                 if let Some(preset) = self.presets.get(index) {
                     let muscles = preset.muscles.clone();
@@ -402,14 +561,20 @@ impl EditorState {
                 let neutral = MuscleVector { contractions: vec![0.0; self.muscles.contractions.len()], jaw: 0.0 };
                 self.replace(neutral);
             }
+            // What becomes redoable (undoable) is the step's frame as it is now, which need not
+            // be the frame at the playhead.
             Command::Undo => {
-                if let Some(previous) = self.history.undo(&self.muscles) {
-                    self.muscles = previous;
+                self.end_gesture();
+                let now = self.pose_of(self.history.next_undo().and_then(|p| p.frame));
+                if let Some(previous) = self.history.undo(&now) {
+                    self.restore(previous);
                 }
             }
             Command::Redo => {
-                if let Some(next) = self.history.redo(&self.muscles) {
-                    self.muscles = next;
+                self.end_gesture();
+                let now = self.pose_of(self.history.next_redo().and_then(|p| p.frame));
+                if let Some(next) = self.history.redo(&now) {
+                    self.restore(next);
                 }
             }
             Command::SetMirrorLink(on) => self.mirror_link = on,
@@ -426,16 +591,123 @@ impl EditorState {
                 }
             }
             Command::ClosePrompt => self.prompt = None,
-            Command::File(action) => return Some(action),
+            Command::App(action) => return Some(action),
             Command::ShowMessage(message) => self.message = Some(message),
             Command::DismissMessage => self.message = None,
+            Command::SetPhoto(role, reference, path) => {
+                self.photos.set(role, photo::Photo { path, reference: *reference });
+                self.photos.shown = role;
+            }
+            Command::ShowPhoto(role) => self.photos.shown = role,
+            Command::SetPhotoLandmarks(path) => self.photos.landmarks = path,
+            Command::PlacePins => {
+                let rest = self.rest_surface_cm.clone();
+                if let Some(photo) = self.photos.shown_mut() {
+                    photo.reference.fit = photo::pinned_fit(&photo.reference, &rest);
+                }
+            }
+            Command::MovePin { pin, to_px } => {
+                let rest = self.rest_surface_cm.clone();
+                if let Some(photo) = self.photos.shown_mut()
+                    && let Fit::Pins { pins, projection } = &mut photo.reference.fit
+                    && let Some(p) = pins.get_mut(pin)
+                    && to_px.is_finite()
+                {
+                    p.at_px = to_px;
+                    *projection = reference::fit_pins(pins, &rest);
+                }
+            }
+            Command::PhotosEstimated { neutral, expression, muscles } => {
+                for (role, fitted) in [(PhotoRole::Neutral, *neutral), (PhotoRole::Expression, *expression)] {
+                    if let Some(photo) = self.photos.get_mut(role) {
+                        (photo.reference.measured_px, photo.reference.fit) = fitted;
+                    }
+                }
+                self.photos.shown = PhotoRole::Expression;
+                if muscles.contractions.len() == self.muscles.contractions.len() {
+                    self.replace(muscles);
+                }
+                if self.view.reference_layout == ReferenceLayout::Face {
+                    self.view.reference_layout = ReferenceLayout::SideBySide;
+                }
+            }
+            Command::OpenTimeline(timeline) => {
+                self.history.end_gesture(&self.pose());
+                // Undo steps of another sequence or of the photographs would land on the
+                // wrong frames.
+                self.history = History::default();
+                self.timeline = Some(*timeline);
+                self.show_frame();
+                if self.view.reference_layout == ReferenceLayout::Face {
+                    self.view.reference_layout = ReferenceLayout::SideBySide;
+                }
+            }
+            Command::CloseTimeline => {
+                self.history.end_gesture(&self.pose());
+                self.history = History::default();
+                self.timeline = None;
+            }
+            Command::SetFrame(index) => {
+                self.end_gesture();
+                if let Some(timeline) = &mut self.timeline {
+                    timeline.current = index.min(timeline.frames.len() - 1);
+                }
+                self.show_frame();
+            }
+            Command::SetPlaying(on) => {
+                if let Some(timeline) = &mut self.timeline {
+                    timeline.playing = on;
+                }
+            }
+            Command::SetSmoothing(frames) => {
+                if let Some(timeline) = &mut self.timeline {
+                    timeline.set_smoothing(frames);
+                }
+                self.show_frame();
+            }
+            Command::RevertFrame => {
+                self.end_gesture();
+                let before = self.pose();
+                if let Some(timeline) = &mut self.timeline
+                    && timeline.frames[timeline.current].edit.take().is_some()
+                {
+                    self.history.record(before);
+                    self.show_frame();
+                }
+            }
         }
         None
     }
 
+    /// Ends the open gesture, if any.
+    fn end_gesture(&mut self) {
+        let pose = self.pose();
+        self.history.end_gesture(&pose);
+    }
+
+    /// Shows the timeline's frame at the playhead: its vector becomes the edited one.
+    fn show_frame(&mut self) {
+        if let Some(timeline) = &self.timeline {
+            self.muscles = timeline.current_muscles();
+        }
+    }
+
+    /// Returns to `pose`: on its frame, with its edit or without.
+    fn restore(&mut self, pose: Pose) {
+        if let (Some(timeline), Some(frame)) = (&mut self.timeline, pose.frame)
+            && frame < timeline.frames.len()
+        {
+            timeline.current = frame;
+            timeline.frames[frame].edit = pose.edited.then(|| pose.muscles.clone());
+            self.muscles = timeline.current_muscles();
+        } else {
+            self.muscles = pose.muscles;
+        }
+    }
+
     /// Replaces the whole vector as one step (the gesture, if one is open, is ended first).
     fn replace(&mut self, muscles: MuscleVector) {
-        self.history.end_gesture(&self.muscles);
+        self.end_gesture();
         let muscles = MuscleVector {
             contractions: muscles.contractions.into_iter().map(clamp_unit).collect(),
             jaw: clamp_unit(muscles.jaw),
@@ -443,11 +715,15 @@ impl EditorState {
         self.edit(|v| *v = muscles);
     }
 
-    /// Changes the vector through `change`, recording the step if it changed anything.
+    /// Changes the vector through `change`, recording the step if it changed anything; on a
+    /// timeline the changed vector is the playhead frame's edit.
     fn edit(&mut self, change: impl FnOnce(&mut MuscleVector)) {
-        let before = self.muscles.clone();
+        let before = self.pose();
         change(&mut self.muscles);
-        if self.muscles != before {
+        if self.muscles != before.muscles {
+            if let Some(timeline) = &mut self.timeline {
+                timeline.frames[timeline.current].edit = Some(self.muscles.clone());
+            }
             self.history.record(before);
         }
     }

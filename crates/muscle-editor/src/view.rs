@@ -209,29 +209,78 @@ pub fn face_mesh(
 ) -> Mesh {
     let camera = &projector.camera;
     let eye = Vec3::from(camera.eye_cm());
+    let screen: Vec<Option<Pos2>> = positions_cm.iter().map(|p| projector.project(*p)).collect();
+    let depth_cm: Vec<f32> = positions_cm.iter().map(|p| camera.depth_cm(*p)).collect();
+    let look = |p: Vec3| (eye - p).normalize_or_zero();
+    let paint = Paint { rgb: layer_colour(options.layer), alpha: 255, wireframe: options.wireframe };
+    shaded_mesh(geometry, positions_cm, &screen, &depth_cm, look, paint)
+}
+
+/// How a mesh is painted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Paint {
+    /// Its colour.
+    pub rgb: [u8; 3],
+    /// Its opacity, 0 to 255.
+    pub alpha: u8,
+    /// Its edges drawn over it.
+    pub wireframe: bool,
+}
+
+/// The skin `positions_cm` as it lands in an image, `face_px` (one per vertex, `None` where
+/// unknown), drawn through `to_screen`: shaded as seen along `view_direction` (from the eye
+/// into the scene), with the opacity and colour of `paint`.
+pub fn image_face_mesh(
+    geometry: &FaceGeometry,
+    positions_cm: &[[f32; 3]],
+    face_px: &[Option<glam::Vec2>],
+    to_screen: impl Fn(glam::Vec2) -> Pos2,
+    view_direction: Vec3,
+    paint: Paint,
+) -> Mesh {
+    let screen: Vec<Option<Pos2>> = face_px.iter().map(|p| p.map(&to_screen)).collect();
+    let direction = view_direction.normalize_or_zero();
+    // Depth along the view from an arbitrary origin, shifted so every point is beyond the
+    // near limit: only the order matters.
+    let along: Vec<f32> = positions_cm.iter().map(|p| Vec3::from(*p).dot(direction)).collect();
+    let nearest = along.iter().copied().fold(f32::INFINITY, f32::min);
+    let depth_cm: Vec<f32> = along.iter().map(|d| d - nearest + 2.0 * NEAR_CM).collect();
+    shaded_mesh(geometry, positions_cm, &screen, &depth_cm, |_| -direction, paint)
+}
+
+/// The triangles of `positions_cm` at `screen`, back to front by `depth_cm`, Lambert-shaded
+/// toward `to_eye(p)`; triangles with a corner off screen or nearer than [`NEAR_CM`] are left
+/// out.
+fn shaded_mesh(
+    geometry: &FaceGeometry,
+    positions_cm: &[[f32; 3]],
+    screen: &[Option<Pos2>],
+    depth_cm: &[f32],
+    to_eye: impl Fn(Vec3) -> Vec3,
+    paint: Paint,
+) -> Mesh {
     let normals = render::vertex_normals(positions_cm, &geometry.triangles);
-    let [r, g, b] = layer_colour(options.layer).map(f32::from);
+    let [r, g, b] = paint.rgb.map(f32::from);
+    let alpha = f32::from(paint.alpha) / 255.0;
     let mut mesh = Mesh::default();
-    let mut depth_cm = Vec::with_capacity(positions_cm.len());
-    for (p, n) in positions_cm.iter().zip(&normals) {
-        let to_eye = (eye - Vec3::from(*p)).normalize_or_zero();
-        let shade = AMBIENT + DIFFUSE * Vec3::from(*n).dot(to_eye).abs();
-        let colour = Color32::from_rgb((r * shade) as u8, (g * shade) as u8, (b * shade) as u8);
-        let pos = projector.project(*p).unwrap_or(Pos2::ZERO);
-        mesh.vertices.push(Vertex { pos, uv: WHITE_UV, color: colour });
-        depth_cm.push(camera.depth_cm(*p));
+    for ((p, n), at) in positions_cm.iter().zip(&normals).zip(screen) {
+        let shade = AMBIENT + DIFFUSE * Vec3::from(*n).dot(to_eye(Vec3::from(*p))).abs();
+        // egui blends premultiplied colours.
+        let channel = |c: f32| (c * shade * alpha) as u8;
+        let colour = Color32::from_rgba_premultiplied(channel(r), channel(g), channel(b), paint.alpha);
+        mesh.vertices.push(Vertex { pos: at.unwrap_or(Pos2::ZERO), uv: WHITE_UV, color: colour });
     }
     let mut order: Vec<(f32, [u32; 3])> = geometry
         .triangles
         .iter()
-        .filter(|t| t.iter().all(|&v| depth_cm[v as usize] > NEAR_CM))
+        .filter(|t| t.iter().all(|&v| screen[v as usize].is_some() && depth_cm[v as usize] > NEAR_CM))
         .map(|&t| (t.iter().map(|&v| depth_cm[v as usize]).sum::<f32>(), t))
         .collect();
     order.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let edge_colour = Color32::from_rgba_unmultiplied(40, 30, 30, 150);
+    let edge_colour = Color32::from_rgba_unmultiplied(40, 30, 30, (150.0 * alpha) as u8);
     for (_, triangle) in order {
         mesh.indices.extend(triangle);
-        if options.wireframe {
+        if paint.wireframe {
             for k in 0..3 {
                 let (a, b) =
                     (mesh.vertices[triangle[k] as usize].pos, mesh.vertices[triangle[(k + 1) % 3] as usize].pos);

@@ -72,7 +72,7 @@ pub struct SettleWorker {
 impl SettleWorker {
     /// Starts the thread for `face` on `backend`; `notify` is called after every reply is
     /// sent (the app passes `egui::Context::request_repaint`).
-    pub fn spawn(face: Face, backend: gpu::Backend, notify: impl Fn() + Send + 'static) -> Self {
+    pub fn spawn(face: std::sync::Arc<Face>, backend: gpu::Backend, notify: impl Fn() + Send + 'static) -> Self {
         let (request_tx, request_rx) = mpsc::channel::<Request>();
         let (reply_tx, reply_rx) = mpsc::channel::<Reply>();
         let thread = std::thread::Builder::new()
@@ -125,7 +125,7 @@ impl Drop for SettleWorker {
 }
 
 fn settle_loop(
-    face: Face,
+    face: std::sync::Arc<Face>,
     backend: gpu::Backend,
     requests: Receiver<Request>,
     replies: Sender<Reply>,

@@ -21,20 +21,13 @@ const SETTLE_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// The default face, built once for every test of this file.
 fn setup() -> EditorSetup {
-    static SETUP: OnceLock<(face::Face, face::Presets, face::FeaturePoints)> = OnceLock::new();
-    let (face, presets, feature_points) = SETUP.get_or_init(|| {
-        let face = muscle_face::default_face().expect("the default face builds");
-        let presets = muscle_face::default_presets(&face).expect("the default presets load");
-        let feature_points = muscle_face::default_feature_points(&face).expect("the default feature points load");
-        (face, presets, feature_points)
+    static SETUP: OnceLock<(muscle_face::estimate::Model, face::Presets)> = OnceLock::new();
+    let (model, presets) = SETUP.get_or_init(|| {
+        let model = muscle_face::default_model().expect("the default model loads");
+        let presets = muscle_face::default_presets(&model.face).expect("the default presets load");
+        (model, presets)
     });
-    EditorSetup {
-        face: face.clone(),
-        presets: presets.clone(),
-        feature_points: feature_points.clone(),
-        backend: gpu::Backend::Cpu,
-        backend_notice: None,
-    }
+    EditorSetup { model: model.clone(), presets: presets.clone(), backend: gpu::Backend::Cpu, backend_notice: None }
 }
 
 fn editor(app: EditorApp) -> Harness<'static, EditorApp> {
@@ -109,8 +102,8 @@ fn scratch_folder(test: &str) -> PathBuf {
 #[test]
 fn moving_a_slider_resettles_the_face_and_moves_the_skin() {
     let setup = setup();
-    let rest = setup.face.tissue.rest_positions_cm.clone();
-    let n = setup.face.tissue.surface_count();
+    let rest = setup.model.face.tissue.rest_positions_cm.clone();
+    let n = setup.model.face.tissue.surface_count();
     let mut harness = editor(EditorApp::new(setup, || {}));
     assert_eq!(harness.state().shown_positions_cm(), &rest[..], "the editor opens on the face at rest");
 
@@ -139,8 +132,8 @@ fn with_the_link_on_the_left_slider_moves_its_right_twin() {
 fn the_happiness_preset_sets_its_sliders_and_lifts_the_mouth_corners() {
     let setup = setup();
     let expected = setup.presets.get("happiness").unwrap().muscles.clone();
-    let corners = setup.face.layout.mouth_corners;
-    let rest = setup.face.tissue.rest_positions_cm.clone();
+    let corners = setup.model.face.layout.mouth_corners;
+    let rest = setup.model.face.tissue.rest_positions_cm.clone();
     let mut harness = editor(EditorApp::new(setup, || {}));
 
     click_menu(&mut harness, "Presets", "Happiness");

@@ -1,34 +1,39 @@
-//! Undo and redo of the muscle vector, one step per gesture.
+//! Undo and redo, one step per gesture, of a snapshot of what is edited (the editor's is the
+//! muscle vector and, on a timeline, the frame it belongs to).
 //!
 //! A gesture (a slider drag, from press to release) is one step however many frames it
-//! changes the vector in: [`History::begin_gesture`] remembers the vector as it was, and
+//! changes the snapshot in: [`History::begin_gesture`] remembers the snapshot as it was, and
 //! [`History::end_gesture`] records it once if the gesture changed anything. An edit outside
 //! a gesture (a click on a slider, a preset, a key press, a loaded file) is a step of its own
 //! ([`History::record`]).
-
-use face::MuscleVector;
 
 /// Steps kept for undo; older ones are forgotten.
 pub const UNDO_LIMIT: usize = 256;
 
 /// The undo and redo stacks.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct History {
-    undo: Vec<MuscleVector>,
-    redo: Vec<MuscleVector>,
-    gesture_start: Option<MuscleVector>,
+#[derive(Clone, Debug, PartialEq)]
+pub struct History<T> {
+    undo: Vec<T>,
+    redo: Vec<T>,
+    gesture_start: Option<T>,
 }
 
-impl History {
+impl<T> Default for History<T> {
+    fn default() -> Self {
+        Self { undo: Vec::new(), redo: Vec::new(), gesture_start: None }
+    }
+}
+
+impl<T: Clone + PartialEq> History<T> {
     /// Starts a gesture at `current`. A gesture already open stays open from where it began.
-    pub fn begin_gesture(&mut self, current: &MuscleVector) {
+    pub fn begin_gesture(&mut self, current: &T) {
         if self.gesture_start.is_none() {
             self.gesture_start = Some(current.clone());
         }
     }
 
     /// Ends the open gesture: one step back to where it began, if it changed `current`.
-    pub fn end_gesture(&mut self, current: &MuscleVector) {
+    pub fn end_gesture(&mut self, current: &T) {
         if let Some(start) = self.gesture_start.take()
             && start != *current
         {
@@ -43,27 +48,37 @@ impl History {
 
     /// Records an edit that left `before`: a step of its own, or nothing inside a gesture
     /// (the gesture's start is its step).
-    pub fn record(&mut self, before: MuscleVector) {
+    pub fn record(&mut self, before: T) {
         if !self.in_gesture() {
             self.push(before);
         }
     }
 
-    /// The vector before the last step, given the `current` one (which becomes redoable), or
+    /// The snapshot before the last step, given the `current` one (which becomes redoable), or
     /// `None` when there is nothing to undo. An open gesture is ended first.
-    pub fn undo(&mut self, current: &MuscleVector) -> Option<MuscleVector> {
+    pub fn undo(&mut self, current: &T) -> Option<T> {
         self.end_gesture(current);
         let previous = self.undo.pop()?;
         self.redo.push(current.clone());
         Some(previous)
     }
 
-    /// The vector the last undo left, given the `current` one, or `None`.
-    pub fn redo(&mut self, current: &MuscleVector) -> Option<MuscleVector> {
+    /// The snapshot the last undo left, given the `current` one, or `None`.
+    pub fn redo(&mut self, current: &T) -> Option<T> {
         self.end_gesture(current);
         let next = self.redo.pop()?;
         self.undo.push(current.clone());
         Some(next)
+    }
+
+    /// The snapshot undo would return to.
+    pub fn next_undo(&self) -> Option<&T> {
+        self.undo.last()
+    }
+
+    /// The snapshot redo would return to.
+    pub fn next_redo(&self) -> Option<&T> {
+        self.redo.last()
     }
 
     /// Steps that can be undone.
@@ -76,7 +91,7 @@ impl History {
         self.redo.len()
     }
 
-    fn push(&mut self, before: MuscleVector) {
+    fn push(&mut self, before: T) {
         if self.undo.len() == UNDO_LIMIT {
             self.undo.remove(0);
         }

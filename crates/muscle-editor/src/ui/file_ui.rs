@@ -1,15 +1,12 @@
 //! The path prompt: where no native file dialog is at hand, a small window asks for the
 //! file's path.
 
-use crate::state::{Command, FileAction, PathPrompt};
+use crate::state::{AppAction, Command, PathPrompt};
 use std::path::PathBuf;
 
 /// The prompt's confirm button for `prompt`.
 pub fn confirm_label(prompt: &PathPrompt) -> &'static str {
-    match prompt.purpose {
-        crate::state::FilePurpose::OpenMuscles => "Open",
-        _ => "Save",
-    }
+    if prompt.purpose.reads() { "Open" } else { "Save" }
 }
 
 /// Draws the prompt window, if a path is being asked for.
@@ -33,7 +30,7 @@ pub fn file_ui(ctx: &egui::Context, prompt: Option<&PathPrompt>, commands: &mut 
                 let confirm = ui.add_enabled(!path.trim().is_empty(), egui::Button::new(confirm_label(prompt)));
                 if (confirm.clicked() || entered) && !path.trim().is_empty() {
                     commands.push(Command::ClosePrompt);
-                    commands.push(Command::File(FileAction::Use {
+                    commands.push(Command::App(AppAction::Use {
                         purpose: prompt.purpose,
                         path: PathBuf::from(path.trim()),
                     }));

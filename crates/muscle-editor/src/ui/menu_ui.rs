@@ -1,8 +1,9 @@
-//! The menu bar: File (open and save a muscle vector, save a screenshot, quit), Edit (undo,
+//! The menu bar: File (open and save a muscle vector, open photographs, landmarks and a
+//! sequence, export the face, the animation and the curves, save a screenshot, quit), Edit (undo,
 //! redo, reset), Presets (the expressions and the mouth shapes) and View (front and side,
 //! the layer, the overlays).
 
-use crate::state::{Command, EditorState, FileAction, FilePurpose, TissueLayer, ViewOptions, orbit::Orbit};
+use crate::state::{AppAction, Command, EditorState, FilePurpose, TissueLayer, ViewOptions, orbit::Orbit};
 use crate::ui::shortcuts;
 use face::PresetGroup;
 
@@ -16,7 +17,7 @@ pub fn menu_ui(
 ) {
     egui::MenuBar::new().ui(ui, |ui| {
         ui.menu_button("File", |ui| {
-            let file = |purpose| Command::File(FileAction::Choose(purpose));
+            let file = |purpose| Command::App(AppAction::Choose(purpose));
             if shortcut_button(ui, "Open muscle vector…", &shortcuts::OPEN).clicked() {
                 commands.push(file(FilePurpose::OpenMuscles));
             }
@@ -24,6 +25,29 @@ pub fn menu_ui(
                 commands.push(file(FilePurpose::SaveMuscles));
             }
             ui.separator();
+            for purpose in [
+                FilePurpose::OpenNeutralPhoto,
+                FilePurpose::OpenExpressionPhoto,
+                FilePurpose::OpenPhotoLandmarks,
+                FilePurpose::OpenSequence,
+            ] {
+                if ui.button(format!("{}…", purpose.title())).clicked() {
+                    commands.push(file(purpose));
+                }
+            }
+            ui.separator();
+            for purpose in [FilePurpose::ExportObj, FilePurpose::ExportGltf] {
+                if ui.button(format!("{}…", purpose.title())).clicked() {
+                    commands.push(file(purpose));
+                }
+            }
+            let timeline = state.timeline.is_some();
+            for purpose in [FilePurpose::ExportAnimation, FilePurpose::ExportCurves] {
+                let button = ui.add_enabled(timeline, egui::Button::new(format!("{}…", purpose.title())));
+                if button.on_disabled_hover_text("Open a sequence first").clicked() {
+                    commands.push(file(purpose));
+                }
+            }
             if ui.button("Save screenshot…").clicked() {
                 commands.push(file(FilePurpose::SaveScreenshot));
             }

@@ -4,7 +4,10 @@
 
 pub mod file_ui;
 pub mod menu_ui;
+pub mod photo_ui;
+pub mod reference_ui;
 pub mod shortcuts;
 pub mod sliders_ui;
 pub mod status_ui;
+pub mod timeline_ui;
 pub mod view_ui;

@@ -80,7 +80,10 @@ fn unit_slider(
     set: impl FnOnce(f32) -> Command,
 ) -> egui::Response {
     let mut edited = value;
-    let response = ui.add(egui::Slider::new(&mut edited, 0.0..=1.0).text(label).fixed_decimals(2));
+    // Shown to two decimals, but not rounded: a slider that rounds its value (as egui's does
+    // with a fixed number of decimals) would change every estimated or loaded vector it shows.
+    let slider = egui::Slider::new(&mut edited, 0.0..=1.0).text(label).custom_formatter(|v, _| format!("{v:.2}"));
+    let response = ui.add(slider);
     if response.drag_started() {
         commands.push(Command::BeginGesture);
     }

@@ -1,7 +1,12 @@
 //! The status bar: the solver's backend and the view's adapter, the last solve's time, the
-//! frame rate, and the message of the moment (a refused file, a failed solve).
+//! frame rate, the job running with its progress and a Stop button, and the message of the
+//! moment (a refused file, a failed solve).
 
-use crate::state::{Command, Message, Severity};
+use crate::state::{AppAction, Command, Message, Severity};
+
+/// A job as the bar shows it: what it does, (frames done, total when known), whether it
+/// was asked to stop.
+pub type JobLine<'a> = (&'a str, (usize, Option<usize>), bool);
 
 /// What the status bar shows.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -21,7 +26,13 @@ pub struct Status {
 }
 
 /// Draws the bar.
-pub fn status_ui(ui: &mut egui::Ui, status: &Status, message: Option<&Message>, commands: &mut Vec<Command>) {
+pub fn status_ui(
+    ui: &mut egui::Ui,
+    status: &Status,
+    message: Option<&Message>,
+    job: Option<JobLine<'_>>,
+    commands: &mut Vec<Command>,
+) {
     ui.horizontal(|ui| {
         let backend = ui.label(format!("solver: {}", status.solver_backend));
         if let Some(notice) = &status.backend_notice {
@@ -45,6 +56,21 @@ pub fn status_ui(ui: &mut egui::Ui, status: &Status, message: Option<&Message>, 
             Some(fps) => ui.label(format!("{fps:.0} frames/s")),
             None => ui.label("idle").on_hover_text("No frame is drawn while nothing changes"),
         };
+        if let Some((label, (done, total), stopping)) = job {
+            ui.separator();
+            ui.spinner();
+            match total {
+                Some(total) => ui.add(
+                    egui::ProgressBar::new(done as f32 / total.max(1) as f32)
+                        .desired_width(160.0)
+                        .text(format!("{label}: {done}/{total}")),
+                ),
+                None => ui.label(format!("{label}…")),
+            };
+            if ui.add_enabled(!stopping, egui::Button::new("Stop")).clicked() {
+                commands.push(Command::App(AppAction::CancelJob));
+            }
+        }
         if let Some(message) = message {
             ui.separator();
             let colour = match message.severity {

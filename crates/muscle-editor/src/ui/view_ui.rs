@@ -2,6 +2,7 @@
 //! view of the settled face. Dragging orbits, scrolling zooms, a drag with Shift or the
 //! right or middle button pans; a double click returns to the front view.
 
+use crate::state::reference::ReferenceLayout;
 use crate::state::{TissueLayer, ViewOptions, orbit::Orbit};
 use crate::view::{FaceGeometry, ViewFrame, face_shapes, projector};
 
@@ -12,9 +13,10 @@ pub const BACKGROUND: egui::Color32 = egui::Color32::from_rgb(32, 36, 44);
 /// Zoom per point scrolled: the distance shrinks by this share per point up.
 pub const ZOOM_PER_PX: f32 = 0.002;
 
-/// The view's toolbar: front and side, the layer and the overlays.
-pub fn view_toolbar_ui(ui: &mut egui::Ui, view: &mut ViewOptions, orbit: &mut Orbit) {
-    ui.horizontal(|ui| {
+/// The view's toolbar: front and side, the layer and the overlays; with a photograph or
+/// frame to compare with (`has_reference`), where it is shown and the opacities.
+pub fn view_toolbar_ui(ui: &mut egui::Ui, view: &mut ViewOptions, orbit: &mut Orbit, has_reference: bool) {
+    ui.horizontal_wrapped(|ui| {
         if ui.button("Front").on_hover_text("Look at the face from the front").clicked() {
             *orbit = Orbit::front();
         }
@@ -31,6 +33,21 @@ pub fn view_toolbar_ui(ui: &mut egui::Ui, view: &mut ViewOptions, orbit: &mut Or
         ui.checkbox(&mut view.feature_points, "Feature points");
         ui.checkbox(&mut view.muscle_lines, "Muscle lines");
         ui.checkbox(&mut view.jaw_pivot, "Jaw pivot");
+        ui.separator();
+        ui.add_enabled_ui(has_reference, |ui| {
+            egui::ComboBox::from_label("Show").selected_text(view.reference_layout.label()).show_ui(ui, |ui| {
+                for layout in ReferenceLayout::ALL {
+                    ui.selectable_value(&mut view.reference_layout, layout, layout.label());
+                }
+            });
+        })
+        .response
+        .on_disabled_hover_text("Open a photograph or a sequence to compare the face with");
+        if has_reference && view.reference_layout != ReferenceLayout::Face {
+            ui.add(egui::Slider::new(&mut view.photo_opacity, 0.0..=1.0).text("photo"));
+            ui.add(egui::Slider::new(&mut view.face_opacity, 0.0..=1.0).text("face"));
+            ui.checkbox(&mut view.point_errors, "Point errors");
+        }
     });
 }
 

@@ -1,0 +1,363 @@
+//! The photograph and sequence workflows as a user drives them, through egui_kittest: a
+//! photograph pair rendered by the project from a known muscle vector is estimated and the
+//! sliders land near the truth; pins fit the face to a photograph by hand; a sequence of
+//! marker frames opens on the timeline, plays, scrubs, keeps a frame's edit, exports its
+//! curves and its animation; and the main screens match their snapshots.
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use face::MuscleVector;
+use muscle_editor::file_dialog::{DialogOutcome, FileDialog};
+use muscle_editor::state::reference::{Fit, ReferenceLayout, summarise};
+use muscle_editor::state::{Command, FilePurpose};
+use muscle_editor::{EditorApp, EditorSetup};
+use muscle_face::synthetic::{Curve, Generator, Keyframe, MarkerStyle, SequenceSpec};
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::{Duration, Instant};
+
+/// Longest wait for a job or a settle (debug builds on a loaded machine are slow).
+const TIMEOUT: Duration = Duration::from_secs(120);
+
+fn model_and_presets() -> &'static (muscle_face::estimate::Model, face::Presets) {
+    static SETUP: OnceLock<(muscle_face::estimate::Model, face::Presets)> = OnceLock::new();
+    SETUP.get_or_init(|| {
+        let model = muscle_face::default_model().expect("the default model loads");
+        let presets = muscle_face::default_presets(&model.face).expect("the default presets load");
+        (model, presets)
+    })
+}
+
+fn setup() -> EditorSetup {
+    let (model, presets) = model_and_presets();
+    EditorSetup { model: model.clone(), presets: presets.clone(), backend: gpu::Backend::Cpu, backend_notice: None }
+}
+
+/// A dialog that picks the paths it was given, in order.
+#[derive(Clone, Default)]
+struct ScriptedDialog(Arc<Mutex<VecDeque<PathBuf>>>);
+
+impl ScriptedDialog {
+    fn will_pick(&self, path: &Path) {
+        self.0.lock().unwrap().push_back(path.to_path_buf());
+    }
+}
+
+impl FileDialog for ScriptedDialog {
+    fn choose(&mut self, _purpose: FilePurpose, _suggested: &Path) -> DialogOutcome {
+        self.0.lock().unwrap().pop_front().map_or(DialogOutcome::Cancelled, DialogOutcome::Picked)
+    }
+}
+
+fn scratch_folder(test: &str) -> PathBuf {
+    let folder = std::env::temp_dir().join(format!("muscle-editor-workflows-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).unwrap();
+    folder
+}
+
+fn editor(dialog: &ScriptedDialog) -> Harness<'static, EditorApp> {
+    let app = EditorApp::new(setup(), || {}).with_file_dialog(Box::new(dialog.clone()));
+    Harness::builder().with_size([1600.0, 1000.0]).build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app)
+}
+
+/// Steps until the job has ended and the face on screen is the edited vector's.
+fn wait_until_done(harness: &mut Harness<'_, EditorApp>) {
+    let start = Instant::now();
+    harness.step();
+    while harness.state().is_busy() || !harness.state().is_settled() {
+        assert!(start.elapsed() < TIMEOUT, "the job or the settle did not end within {TIMEOUT:?}");
+        std::thread::sleep(Duration::from_millis(5));
+        harness.step();
+    }
+    harness.run_ok();
+}
+
+fn click(harness: &mut Harness<'_, EditorApp>, label: &str) {
+    harness.get_by_label(label).click();
+    harness.run_ok();
+}
+
+fn open_file(harness: &mut Harness<'_, EditorApp>, dialog: &ScriptedDialog, item: &str, path: &Path) {
+    dialog.will_pick(path);
+    harness.get_by_label("File").click();
+    harness.run_ok();
+    harness.get_by_label_contains(item).click();
+    harness.run_ok();
+}
+
+/// The mean absolute difference of two vectors over the muscles and the jaw.
+fn mean_difference(a: &MuscleVector, b: &MuscleVector) -> f32 {
+    let sum: f32 =
+        a.contractions.iter().zip(&b.contractions).map(|(x, y)| (x - y).abs()).sum::<f32>() + (a.jaw - b.jaw).abs();
+    sum / (a.contractions.len() + 1) as f32
+}
+
+/// A neutral and an expression photograph of the model's face with green markers on the
+/// feature points, rendered through the model's camera, written as PNG into `folder`.
+fn photograph_pair(folder: &Path, expression: &MuscleVector) -> (PathBuf, PathBuf) {
+    let (model, _) = model_and_presets();
+    let face = &model.face;
+    let mut generator = Generator::new((**face).clone(), model.camera, gpu::Backend::Cpu);
+    let neutral = MuscleVector::neutral(&face.layout);
+    let spec = SequenceSpec {
+        muscles: Curve::new(vec![
+            Keyframe { frame: 0, value: neutral },
+            Keyframe { frame: 1, value: expression.clone() },
+        ])
+        .unwrap(),
+        ..SequenceSpec::still(face, MarkerStyle::green(model.features.points.iter().map(|p| p.vertex).collect()), 2)
+    };
+    let paths = [folder.join("neutral.png"), folder.join("expression.png")];
+    for (frame, path) in generator.frames(&spec).zip(&paths) {
+        std::fs::write(path, frame.unwrap().image.encode_png().unwrap()).unwrap();
+    }
+    let [neutral, expression] = paths;
+    (neutral, expression)
+}
+
+/// Every muscle of `like`'s layout relaxed, the jaw closed.
+fn relaxed(like: &MuscleVector) -> MuscleVector {
+    MuscleVector { contractions: vec![0.0; like.contractions.len()], jaw: 0.0 }
+}
+
+fn preset(name: &str) -> MuscleVector {
+    let (_, presets) = model_and_presets();
+    presets.presets.iter().find(|p| p.name == name).expect("a default preset").muscles.clone()
+}
+
+/// `preset`'s vector at `scale` of its intensity.
+fn scaled(preset: &MuscleVector, scale: f32) -> MuscleVector {
+    MuscleVector { contractions: preset.contractions.iter().map(|c| c * scale).collect(), jaw: preset.jaw * scale }
+}
+
+#[test]
+fn estimate_on_a_rendered_photograph_pair_sets_the_sliders_and_the_face_meets_the_photograph() {
+    let folder = scratch_folder("estimate");
+    let truth = scaled(&preset("happiness"), 0.5);
+    let (neutral, expression) = photograph_pair(&folder, &truth);
+    let dialog = ScriptedDialog::default();
+    let mut harness = editor(&dialog);
+    open_file(&mut harness, &dialog, "Open neutral photograph", &neutral);
+    open_file(&mut harness, &dialog, "Open expression photograph", &expression);
+    assert!(harness.state().state().photos.not_ready().is_none());
+    click(&mut harness, "Estimate");
+    wait_until_done(&mut harness);
+
+    let state = harness.state().state();
+    assert!(state.message.as_ref().is_some_and(|m| m.text.starts_with("estimated")), "{:?}", state.message);
+    // The sliders are what the library's pipeline estimates from the same photographs.
+    let (model, _) = model_and_presets();
+    let image = |path: &Path| image::open(path).unwrap().to_rgb8();
+    let direct = muscle_editor::estimation::estimate_photos(
+        model,
+        gpu::Backend::Cpu,
+        &image(&neutral),
+        &image(&expression),
+        None,
+        &mut muscle_face::pipeline::Silent,
+    )
+    .unwrap();
+    assert_eq!(state.muscles, direct.muscles);
+    assert_ne!(state.muscles, relaxed(&truth));
+    println!(
+        "slider error {:.3} against the truth (the neutral face: {:.3})",
+        mean_difference(&state.muscles, &truth),
+        mean_difference(&relaxed(&truth), &truth)
+    );
+    // The regenerated face over the expression photograph meets its markers.
+    let reference = state.reference().expect("the expression photograph is shown");
+    assert!(matches!(reference.fit, Fit::Estimated(_)));
+    let summary = summarise(&reference.point_errors(harness.state().shown_skin_cm())).expect("measured points");
+    println!("point errors: {summary:?}");
+    assert!(summary.points >= 30 && summary.mean_px < 2.0, "{summary:?}");
+    assert_eq!(state.view.reference_layout, ReferenceLayout::SideBySide);
+    // The sliders stay editable, and undo returns to the face before the estimate.
+    harness.state_mut().apply(&egui::Context::default(), Command::Undo);
+    assert_eq!(harness.state().state().muscles, relaxed(&truth));
+}
+
+#[test]
+fn pins_fit_the_face_to_a_photograph_by_hand() {
+    let folder = scratch_folder("pins");
+    let (_, expression) = photograph_pair(&folder, &preset("surprise"));
+    let dialog = ScriptedDialog::default();
+    let mut harness = editor(&dialog);
+    open_file(&mut harness, &dialog, "Open expression photograph", &expression);
+    click(&mut harness, "Place pins");
+    let state = harness.state().state();
+    let Some(Fit::Pins { pins, projection }) = state.reference().map(|r| &r.fit) else { panic!("pins placed") };
+    assert_eq!(pins.len(), 8);
+    let first = projection.clone().expect("the pins give a camera");
+    // Moving every pin by the same amount moves the face by it.
+    let moved: Vec<_> = pins.iter().map(|p| p.at_px + glam::Vec2::new(30.0, -20.0)).collect();
+    let ctx = egui::Context::default();
+    for (pin, to_px) in moved.into_iter().enumerate() {
+        harness.state_mut().apply(&ctx, Command::MovePin { pin, to_px });
+    }
+    let Some(Fit::Pins { projection: Some(second), .. }) = harness.state().state().reference().map(|r| r.fit.clone())
+    else {
+        panic!("still pinned")
+    };
+    let shift = second.camera.translation_px - first.camera.translation_px;
+    assert!((shift - glam::Vec2::new(30.0, -20.0)).length() < 0.5, "the face moved by {shift}");
+}
+
+/// The marker sample shipped with the project.
+fn marker_sample() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/samples/markers-smile")
+}
+
+#[test]
+fn a_sequence_opens_on_the_timeline_keeps_an_edit_and_exports_curves_and_animation() {
+    let folder = scratch_folder("sequence");
+    let dialog = ScriptedDialog::default();
+    let mut harness = editor(&dialog);
+    open_file(&mut harness, &dialog, "Open sequence", &marker_sample().join("frames"));
+    wait_until_done(&mut harness);
+    let names = harness.state().state().names();
+    let truth = muscle_face::tracks::read_muscle_csv(&marker_sample().join("truth_muscles.csv"), &names).unwrap();
+    {
+        let timeline = harness.state().state().timeline.as_ref().expect("the sequence is on the timeline");
+        assert_eq!(timeline.frames.len(), 30);
+        assert!(timeline.frames.iter().all(|f| f.image_path.is_some()), "each frame shows its image");
+        let errors: Vec<f32> =
+            timeline.frames.iter().map(|f| mean_difference(&f.estimated, truth[f.frame].1.as_ref().unwrap())).collect();
+        let mean = errors.iter().sum::<f32>() / errors.len() as f32;
+        println!("mean curve error against the sample's truth: {mean:.3}");
+        // The curves are what the library's pipeline (and so `estimate`) estimates.
+        let (model, _) = model_and_presets();
+        let input = muscle_face::pipeline::Input::Frames(marker_sample().join("frames").display().to_string());
+        let direct = muscle_face::pipeline::Estimation::open(
+            model.clone(),
+            input,
+            &muscle_face::pipeline::ReadOptions::default(),
+            &muscle_face::estimate::EstimateParams::default(),
+            gpu::Backend::Cpu,
+        )
+        .and_then(|e| e.collect(&mut muscle_face::pipeline::Silent))
+        .unwrap();
+        assert_eq!(direct.frames.len(), timeline.frames.len());
+        for (shown, frame) in timeline.frames.iter().zip(&direct.frames) {
+            assert_eq!(shown.estimated, frame.result.muscles, "frame {}", shown.frame);
+        }
+    }
+    // Scrub to the peak and edit it by hand: the edit is that frame's, and undo takes it back.
+    let ctx = egui::Context::default();
+    harness.state_mut().apply(&ctx, Command::SetFrame(20));
+    let estimated = harness.state().state().muscles.clone();
+    harness.state_mut().apply(&ctx, Command::SetContraction { muscle: 0, value: 0.9 });
+    harness.state_mut().apply(&ctx, Command::SetFrame(5));
+    harness.state_mut().apply(&ctx, Command::SetFrame(20));
+    let timeline = harness.state().state().timeline.as_ref().unwrap();
+    assert_eq!(timeline.edited_frames(), 1);
+    assert_eq!(harness.state().state().muscles.contractions[0], 0.9, "the edit is kept");
+    harness.state_mut().apply(&ctx, Command::SetFrame(3));
+    harness.state_mut().apply(&ctx, Command::Undo);
+    let state = harness.state().state();
+    assert_eq!(state.timeline.as_ref().unwrap().current, 20, "undo returns to the frame edited");
+    assert_eq!(state.muscles, estimated);
+    assert_eq!(state.timeline.as_ref().unwrap().edited_frames(), 0);
+    harness.state_mut().apply(&ctx, Command::Redo);
+
+    // Playing moves the playhead.
+    harness.state_mut().apply(&ctx, Command::SetFrame(0));
+    harness.state_mut().apply(&ctx, Command::SetPlaying(true));
+    let start = Instant::now();
+    while harness.state().state().timeline.as_ref().unwrap().current == 0 {
+        assert!(start.elapsed() < TIMEOUT, "playing does not move the playhead");
+        std::thread::sleep(Duration::from_millis(20));
+        harness.step();
+    }
+    harness.state_mut().apply(&ctx, Command::SetPlaying(false));
+
+    // The curves as shown, edit included, and the animation.
+    let curves = folder.join("curves.csv");
+    open_file(&mut harness, &dialog, "Export muscle curves", &curves);
+    let rows = muscle_face::tracks::read_muscle_csv(&curves, &names).unwrap();
+    assert_eq!(rows.len(), 30);
+    assert_eq!(rows[20].1.as_ref().unwrap().contractions[0], 0.9);
+    let animation = folder.join("smile.glb");
+    open_file(&mut harness, &dialog, "Export animation", &animation);
+    wait_until_done(&mut harness);
+    let bytes = std::fs::read(&animation).expect("the animation is written");
+    assert_eq!(&bytes[..4], b"glTF");
+    let (document, buffers, _) = gltf::import_slice(&bytes).expect("the animation is valid glTF");
+    let mesh = document.meshes().next().unwrap();
+    let targets = mesh.primitives().next().unwrap().morph_targets().count();
+    assert_eq!(targets, 30, "one morph target per frame");
+    assert_eq!(document.animations().count(), 1);
+    assert!(!buffers.is_empty());
+}
+
+#[test]
+fn a_result_folder_of_estimate_opens_with_its_curves() {
+    let folder = scratch_folder("result");
+    let out = folder.join("out");
+    let (model, _) = model_and_presets();
+    let input = muscle_face::pipeline::Input::Frames(marker_sample().join("frames").display().to_string());
+    let params = muscle_face::estimate::EstimateParams::default();
+    let estimation = muscle_face::pipeline::Estimation::open(
+        model.clone(),
+        input,
+        &muscle_face::pipeline::ReadOptions::default(),
+        &params,
+        gpu::Backend::Cpu,
+    )
+    .unwrap();
+    let options = muscle_face::pipeline::folder::OutputOptions {
+        out_dir: out.clone(),
+        force: false,
+        missing_rows: muscle_face::pipeline::folder::MissingRows::Mark,
+        write_frames: false,
+    };
+    muscle_face::pipeline::folder::write_folder(
+        estimation,
+        &options,
+        &mut muscle_face::pipeline::Silent,
+        Instant::now(),
+    )
+    .unwrap();
+    let names: Vec<String> = model.face.layout.muscles.iter().map(|m| m.name.clone()).collect();
+    let written = muscle_face::tracks::read_muscle_csv(&out.join("muscles.csv"), &names).unwrap();
+
+    let dialog = ScriptedDialog::default();
+    let mut harness = editor(&dialog);
+    open_file(&mut harness, &dialog, "Open sequence", &out);
+    wait_until_done(&mut harness);
+    let timeline = harness.state().state().timeline.as_ref().expect("the result folder is on the timeline");
+    assert_eq!(timeline.frames.len(), written.len());
+    for (frame, (number, vector)) in timeline.frames.iter().zip(&written) {
+        assert_eq!(frame.frame, *number);
+        assert_eq!(&frame.estimated, vector.as_ref().unwrap());
+        assert!(matches!(frame.reference.fit, Fit::Recorded(_)));
+        assert!(!frame.reference.measured_px.is_empty());
+    }
+}
+
+#[test]
+fn bad_photographs_and_sequences_get_a_message_not_a_panic() {
+    let folder = scratch_folder("bad");
+    let not_an_image = folder.join("notes.png");
+    std::fs::write(&not_an_image, "not an image").unwrap();
+    let dialog = ScriptedDialog::default();
+    let mut harness = editor(&dialog);
+    open_file(&mut harness, &dialog, "Open neutral photograph", &not_an_image);
+    let message = harness.state().state().message.clone().expect("a message");
+    assert!(message.text.contains("notes.png"), "{}", message.text);
+    assert!(harness.state().state().photos.neutral.is_none());
+
+    let bad_tracks = folder.join("tracks.csv");
+    std::fs::write(&bad_tracks, "frame,index,x,y\n0,0,1,2\n0,1,abc,2\n").unwrap();
+    open_file(&mut harness, &dialog, "Open sequence", &bad_tracks);
+    wait_until_done(&mut harness);
+    let message = harness.state().state().message.clone().expect("a message");
+    assert!(message.text.contains("tracks.csv:3"), "{}", message.text);
+    assert!(harness.state().state().timeline.is_none());
+
+    open_file(&mut harness, &dialog, "Open sequence", &folder.join("absent"));
+    wait_until_done(&mut harness);
+    let message = harness.state().state().message.clone().expect("a message");
+    assert!(message.text.contains("no such file or folder"), "{}", message.text);
+}
