@@ -149,6 +149,13 @@ impl EditorApp {
         self
     }
 
+    /// Leaves the timings (the last solve's, the frame rate) out of the status bar, so that
+    /// two images of the same screen are the same (snapshots, documentation).
+    pub fn without_timings(mut self) -> Self {
+        self.status.hide_timings = true;
+        self
+    }
+
     /// Names the adapter that draws the window, for the status bar.
     pub fn set_view_adapter(&mut self, adapter: String) {
         self.status.view_adapter = Some(adapter);
@@ -194,7 +201,7 @@ impl EditorApp {
         self.receive_replies();
         self.take_screenshot(&ctx);
         self.frame_clock.tick(ctx.input(|i| i.time));
-        self.status.frames_per_s = self.frame_clock.frames_per_s();
+        self.status.frames_per_s = self.frame_clock.frames_per_s().filter(|_| !self.status.hide_timings);
         self.status.settling = self.answered < self.worker.last_request();
 
         let mut commands = Vec::new();
@@ -246,13 +253,9 @@ impl EditorApp {
                     reference_ui::reference_ui(ui, &self.geometry, &r, &mut commands)
                 }
                 (ReferenceLayout::SideBySide, Some(r)) => {
-                    let rect = ui.available_rect_before_wrap();
-                    let (left, right) = rect.split_left_right_at_fraction(0.5);
-                    ui.scope_builder(egui::UiBuilder::new().max_rect(left), |ui| {
-                        reference_ui::reference_ui(ui, &self.geometry, &r, &mut commands);
-                    });
-                    ui.scope_builder(egui::UiBuilder::new().max_rect(right), |ui| {
-                        view_ui::view_ui(ui, &self.geometry, &frame, &mut orbit);
+                    ui.columns(2, |columns| {
+                        reference_ui::reference_ui(&mut columns[0], &self.geometry, &r, &mut commands);
+                        view_ui::view_ui(&mut columns[1], &self.geometry, &frame, &mut orbit);
                     });
                 }
                 _ => view_ui::view_ui(ui, &self.geometry, &frame, &mut orbit),
@@ -379,7 +382,9 @@ impl EditorApp {
             self.answered = self.answered.max(reply.request());
             match reply {
                 Reply::Settled(settled) => {
-                    self.status.last_solve = Some((settled.solve_ms, settled.steps));
+                    if !self.status.hide_timings {
+                        self.status.last_solve = Some((settled.solve_ms, settled.steps));
+                    }
                     self.shown = Shown {
                         request: settled.request,
                         muscles: settled.muscles,
@@ -467,7 +472,7 @@ impl EditorApp {
                         };
                         match files::read_image(&path) {
                             Ok(image) => {
-                                let label = format!("{} photograph {}", role.label(), files::file_name(&path));
+                                let label = format!("{} ({})", files::file_name(&path), role.label().to_lowercase());
                                 let reference = Reference::photo(label, Arc::new(image));
                                 self.apply(ctx, Command::SetPhoto(role, Box::new(reference), path.clone()));
                                 if self.state.view.reference_layout == ReferenceLayout::Face {

@@ -4,7 +4,7 @@
 
 use crate::state::reference::{Fit, Reference, summarise};
 use crate::state::{Command, ViewOptions};
-use crate::view::{FaceGeometry, Paint, image_face_mesh, layer_colour};
+use crate::view::{FaceGeometry, Paint, image_face_mesh};
 use egui::{Color32, Pos2, Rect, Shape, Stroke};
 use glam::{Vec2, Vec3};
 
@@ -14,6 +14,9 @@ pub const MEASURED_COLOUR: Color32 = Color32::from_rgb(40, 220, 90);
 pub const FACE_POINT_COLOUR: Color32 = Color32::from_rgb(240, 70, 60);
 /// The line between the two.
 pub const ERROR_COLOUR: Color32 = Color32::from_rgb(250, 210, 60);
+/// The face drawn over a photograph: a cool tint, so that it stands apart from the skin
+/// beneath.
+pub const OVERLAY_COLOUR: [u8; 3] = [150, 190, 240];
 /// Pins.
 pub const PIN_COLOUR: Color32 = Color32::from_rgb(90, 170, 255);
 
@@ -104,11 +107,7 @@ pub fn reference_ui(
     }
     let face_px = reference.face_px(frame.skin_cm);
     if reference.is_fitted() && options.face_opacity > 0.0 {
-        let paint = Paint {
-            rgb: layer_colour(crate::state::TissueLayer::Epidermis),
-            alpha: opacity(options.face_opacity),
-            wireframe: options.wireframe,
-        };
+        let paint = Paint { rgb: OVERLAY_COLOUR, alpha: opacity(options.face_opacity), wireframe: options.wireframe };
         let mesh = image_face_mesh(
             geometry,
             frame.skin_cm,
@@ -156,10 +155,7 @@ pub fn reference_ui(
         }
     }
     let caption = match summarise(&errors) {
-        Some(s) => format!(
-            "{}: {} points, error mean {:.2} px, median {:.2}, largest {:.2}",
-            reference.label, s.points, s.mean_px, s.median_px, s.max_px
-        ),
+        Some(s) => format!("{}: error {:.2} px mean, {:.2} largest", reference.label, s.mean_px, s.max_px),
         None if matches!(reference.fit, Fit::Pins { .. }) => {
             format!("{}: drag the pins onto the photograph", reference.label)
         }

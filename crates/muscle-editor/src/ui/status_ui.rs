@@ -23,6 +23,8 @@ pub struct Status {
     pub settling: bool,
     /// Frames drawn per second.
     pub frames_per_s: Option<f64>,
+    /// Whether the timings are left out (see [`crate::EditorApp::without_timings`]).
+    pub hide_timings: bool,
 }
 
 /// Draws the bar.
@@ -43,19 +45,21 @@ pub fn status_ui(
             ui.separator();
             ui.label(format!("view: {adapter}"));
         }
-        ui.separator();
-        match status.last_solve {
-            Some((ms, steps)) => ui.label(format!("last solve {ms:.1} ms ({steps} steps)")),
-            None => ui.label("last solve —"),
-        };
-        if status.settling {
-            ui.spinner();
+        if !status.hide_timings {
+            ui.separator();
+            match status.last_solve {
+                Some((ms, steps)) => ui.label(format!("last solve {ms:.1} ms ({steps} steps)")),
+                None => ui.label("last solve —"),
+            };
+            if status.settling {
+                ui.spinner();
+            }
+            ui.separator();
+            match status.frames_per_s {
+                Some(fps) => ui.label(format!("{fps:.0} frames/s")),
+                None => ui.label("idle").on_hover_text("No frame is drawn while nothing changes"),
+            };
         }
-        ui.separator();
-        match status.frames_per_s {
-            Some(fps) => ui.label(format!("{fps:.0} frames/s")),
-            None => ui.label("idle").on_hover_text("No frame is drawn while nothing changes"),
-        };
         if let Some((label, (done, total), stopping)) = job {
             ui.separator();
             ui.spinner();

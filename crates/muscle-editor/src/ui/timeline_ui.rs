@@ -6,7 +6,7 @@ use crate::state::{AppAction, Command, EditorState, FilePurpose, muscle_label};
 use crate::ui::shortcuts;
 
 /// Curves plotted when the filter box is empty: the muscles that move most.
-pub const MAX_CURVES: usize = 10;
+pub const MAX_CURVES: usize = 8;
 /// A curve that moves less than this (contraction) is left out when the filter box is empty.
 pub const MIN_CURVE_RANGE: f32 = 0.02;
 
@@ -115,7 +115,7 @@ pub fn timeline_ui(ui: &mut egui::Ui, state: &EditorState, busy: bool, commands:
                 egui_plot::Line::new(label.clone(), timeline.curve(*muscle)).width(if hovered { 3.0 } else { 1.5 });
             plot_ui.line(line);
         }
-        plot_ui.vline(egui_plot::VLine::new("playhead", playhead).color(egui::Color32::WHITE).width(1.5));
+        plot_ui.vline(egui_plot::VLine::new("", playhead).color(egui::Color32::WHITE).width(1.5));
         plot_ui.pointer_coordinate()
     });
     if (response.response.clicked() || response.response.dragged())

@@ -16,7 +16,7 @@ pub const ZOOM_PER_PX: f32 = 0.002;
 /// The view's toolbar: front and side, the layer and the overlays; with a photograph or
 /// frame to compare with (`has_reference`), where it is shown and the opacities.
 pub fn view_toolbar_ui(ui: &mut egui::Ui, view: &mut ViewOptions, orbit: &mut Orbit, has_reference: bool) {
-    ui.horizontal_wrapped(|ui| {
+    ui.horizontal(|ui| {
         if ui.button("Front").on_hover_text("Look at the face from the front").clicked() {
             *orbit = Orbit::front();
         }
@@ -33,9 +33,10 @@ pub fn view_toolbar_ui(ui: &mut egui::Ui, view: &mut ViewOptions, orbit: &mut Or
         ui.checkbox(&mut view.feature_points, "Feature points");
         ui.checkbox(&mut view.muscle_lines, "Muscle lines");
         ui.checkbox(&mut view.jaw_pivot, "Jaw pivot");
-        ui.separator();
+    });
+    ui.horizontal(|ui| {
         ui.add_enabled_ui(has_reference, |ui| {
-            egui::ComboBox::from_label("Show").selected_text(view.reference_layout.label()).show_ui(ui, |ui| {
+            egui::ComboBox::from_label("shown").selected_text(view.reference_layout.label()).show_ui(ui, |ui| {
                 for layout in ReferenceLayout::ALL {
                     ui.selectable_value(&mut view.reference_layout, layout, layout.label());
                 }
@@ -44,8 +45,9 @@ pub fn view_toolbar_ui(ui: &mut egui::Ui, view: &mut ViewOptions, orbit: &mut Or
         .response
         .on_disabled_hover_text("Open a photograph or a sequence to compare the face with");
         if has_reference && view.reference_layout != ReferenceLayout::Face {
-            ui.add(egui::Slider::new(&mut view.photo_opacity, 0.0..=1.0).text("photo"));
-            ui.add(egui::Slider::new(&mut view.face_opacity, 0.0..=1.0).text("face"));
+            ui.separator();
+            ui.add(egui::Slider::new(&mut view.photo_opacity, 0.0..=1.0).text("photo opacity"));
+            ui.add(egui::Slider::new(&mut view.face_opacity, 0.0..=1.0).text("face opacity"));
             ui.checkbox(&mut view.point_errors, "Point errors");
         }
     });
