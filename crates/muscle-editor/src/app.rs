@@ -212,25 +212,32 @@ impl EditorApp {
         let (mut view, mut orbit) = (self.state.view, self.state.orbit);
         let busy = self.job.is_some();
         let job = self.job.as_ref().map(|job| (job.label.as_str(), job.progress(), job.is_stopping()));
-        egui::Panel::top("menu").show(ui, |ui| menu_ui::menu_ui(ui, &self.state, &mut view, &mut orbit, &mut commands));
-        egui::Panel::bottom("status").show(ui, |ui| {
+        // No panel fills its background: the window is cleared to the panels' colour (see
+        // `clear_color`). A software rasteriser spends as long on a filled rectangle as on
+        // what is drawn in it, and the panels together are the whole window.
+        let panel = egui::Frame::side_top_panel(ui.style()).fill(egui::Color32::TRANSPARENT);
+        egui::Panel::top("menu")
+            .frame(panel)
+            .show(ui, |ui| menu_ui::menu_ui(ui, &self.state, &mut view, &mut orbit, &mut commands));
+        egui::Panel::bottom("status").frame(panel).show(ui, |ui| {
             status_ui::status_ui(ui, &self.status, self.state.message.as_ref(), job, &mut commands);
         });
         if self.state.timeline.is_some() {
             egui::Panel::bottom("timeline")
+                .frame(panel)
                 .resizable(true)
                 .default_size(220.0)
                 .show(ui, |ui| timeline_ui::timeline_ui(ui, &self.state, busy, &mut commands));
         }
         egui::Panel::left("sliders")
+            .frame(panel)
             .default_size(340.0)
             .show(ui, |ui| sliders_ui::sliders_ui(ui, &self.state, &mut commands));
         let texture = self.reference_texture(&ctx, &mut commands);
         let skin = self.geometry.layer_positions(&self.shown.positions_cm, TissueLayer::Epidermis);
-        egui::Panel::right("estimation").default_size(300.0).show(ui, |ui| {
+        egui::Panel::right("estimation").frame(panel).default_size(300.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| photo_ui::photo_ui(ui, &self.state, busy, skin, &mut commands));
         });
-        // The central panel has no fill: the window is cleared to the view's background.
         let central = egui::Frame::central_panel(ui.style()).fill(egui::Color32::TRANSPARENT);
         egui::CentralPanel::default().frame(central).show(ui, |ui| {
             let reference = self.state.reference();
@@ -573,7 +580,7 @@ impl eframe::App for EditorApp {
         EditorApp::ui(self, ui);
     }
 
-    fn clear_color(&self, _visuals: &egui::Visuals) -> [f32; 4] {
-        view_ui::BACKGROUND.to_normalized_gamma_f32()
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
     }
 }

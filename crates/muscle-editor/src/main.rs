@@ -12,7 +12,8 @@ fn main() -> anyhow::Result<()> {
         options,
         Box::new(|cc| {
             let ctx = cc.egui_ctx.clone();
-            let mut app = muscle_editor::EditorApp::new(setup, move || ctx.request_repaint());
+            let mut app = muscle_editor::EditorApp::new(setup, move || ctx.request_repaint())
+                .with_file_dialog(Box::new(muscle_editor::file_dialog::SystemDialog));
             if let Some(render_state) = &cc.wgpu_render_state {
                 let info = render_state.adapter.get_info();
                 app.set_view_adapter(format!("{} ({:?})", info.name, info.backend));

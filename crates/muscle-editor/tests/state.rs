@@ -230,3 +230,23 @@ fn a_muscle_file_with_a_value_out_of_range_or_the_wrong_shape_is_refused() {
     let newer = good.replace("\"version\": 1", "\"version\": 2");
     assert!(matches!(state.read_muscle_file(&newer), Err(MuscleFileError::Version { .. })));
 }
+
+#[test]
+fn the_desktop_file_chooser_is_asked_to_open_or_to_save_with_the_purposes_file_kinds() {
+    use muscle_editor::file_dialog::{Chooser, sequence_path};
+    use muscle_editor::state::FilePurpose;
+    use std::path::Path;
+    let open = Chooser::Zenity.arguments(FilePurpose::OpenNeutralPhoto, Path::new("/photos/neutral.png"));
+    assert!(open.contains(&"--filename=/photos/neutral.png".to_string()), "{open:?}");
+    assert!(!open.contains(&"--save".to_string()));
+    assert!(open.iter().any(|a| a.starts_with("--file-filter=Photographs |") && a.contains("*.jpg")), "{open:?}");
+    let save = Chooser::Zenity.arguments(FilePurpose::ExportAnimation, Path::new("/out/animation.glb"));
+    assert!(save.contains(&"--save".to_string()) && save.contains(&"--confirm-overwrite".to_string()));
+    let kde = Chooser::Kdialog.arguments(FilePurpose::SaveMuscles, Path::new("/m.json"));
+    assert_eq!(&kde[..2], ["--getsavefilename", "/m.json"]);
+    // A frame picked for a sequence stands for its folder; a CSV for itself.
+    let frames = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/samples/markers-smile/frames");
+    assert_eq!(sequence_path(frames.join("frame_0000.png")), frames);
+    let csv = frames.join("../truth_tracks.csv");
+    assert_eq!(sequence_path(csv.clone()), csv);
+}

@@ -105,6 +105,7 @@ pub fn timeline_ui(ui: &mut egui::Ui, state: &EditorState, busy: bool, commands:
         .allow_zoom(false)
         .allow_boxed_zoom(false)
         .allow_double_click_reset(false)
+        .show_background(false)
         .legend(egui_plot::Legend::default().position(egui_plot::Corner::RightTop))
         .x_axis_label("frame")
         .y_axis_label("contraction");

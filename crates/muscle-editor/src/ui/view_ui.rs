@@ -8,8 +8,6 @@ use crate::view::{FaceGeometry, ViewFrame, face_shapes, projector};
 
 /// Orbit per point dragged (rad).
 pub const ORBIT_RAD_PER_PX: f32 = 0.008;
-/// The view's background, which the window is cleared to.
-pub const BACKGROUND: egui::Color32 = egui::Color32::from_rgb(32, 36, 44);
 /// Zoom per point scrolled: the distance shrinks by this share per point up.
 pub const ZOOM_PER_PX: f32 = 0.002;
 
@@ -78,7 +76,6 @@ pub fn view_ui(ui: &mut egui::Ui, geometry: &FaceGeometry, frame: &ViewFrame<'_>
             orbit.zoom(1.0 / zoom);
         }
     }
-    // The background is the window's clear colour (see `EditorApp`'s `clear_color`): a
-    // software rasteriser spends as long on a filled rectangle as on the face itself.
+    // The background is the window's clear colour (see `EditorApp`'s `clear_color`).
     ui.painter_at(rect).extend(face_shapes(geometry, frame, &projector(orbit, rect)));
 }
