@@ -13,6 +13,9 @@
 //! xvfb-run -s "-screen 0 1600x1000x24" cargo bench -p muscle-editor --bench window
 //! ```
 //!
+//! It also times the start: from `main` (before the model is loaded) to the editor's first
+//! pass, which the first frame on screen follows.
+//!
 //! It needs a display (X11 or Wayland); without one it says so and stops.
 
 use muscle_editor::state::Command;
@@ -58,6 +61,8 @@ struct Driver {
     pressed: bool,
     /// eframe's CPU time of each frame (the app's pass and tessellation, not the GPU's).
     cpu_ms: Vec<f64>,
+    process_start: Instant,
+    first_pass: std::sync::Arc<std::sync::Mutex<Option<Duration>>>,
 }
 
 impl eframe::App for Driver {
@@ -83,6 +88,7 @@ impl eframe::App for Driver {
 
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
+        self.first_pass.lock().unwrap().get_or_insert_with(|| self.process_start.elapsed());
         self.frame += 1;
         let now = Instant::now();
         if self.started.elapsed() < Duration::from_secs(2) {
@@ -137,6 +143,7 @@ fn percentile(values: &[f64], share: f64) -> f64 {
 }
 
 fn main() -> anyhow::Result<()> {
+    let process_start = Instant::now();
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         eprintln!("no display (DISPLAY or WAYLAND_DISPLAY): run this under a display, e.g. xvfb-run");
         return Ok(());
@@ -153,7 +160,8 @@ fn main() -> anyhow::Result<()> {
         viewport: egui::ViewportBuilder::default().with_inner_size([1400.0, 900.0]).with_title("Muscle Editor bench"),
         ..Default::default()
     };
-    let (driver_results, driver_adapter) = (results.clone(), adapter.clone());
+    let first_pass = std::sync::Arc::new(std::sync::Mutex::new(None));
+    let (driver_results, driver_adapter, driver_first_pass) = (results.clone(), adapter.clone(), first_pass.clone());
     eframe::run_native(
         "Muscle Editor bench",
         options,
@@ -177,12 +185,17 @@ fn main() -> anyhow::Result<()> {
                 frame: 0,
                 pressed: false,
                 cpu_ms: Vec::new(),
+                process_start,
+                first_pass: driver_first_pass,
             }))
         }),
     )
     .map_err(|e| anyhow::anyhow!("the window could not be opened: {e}"))?;
 
     println!("window 1400 × 900, drawn by {}; solver: {}", adapter.lock().unwrap(), backend.describe());
+    if let Some(first) = *first_pass.lock().unwrap() {
+        println!("start → the editor's first pass: {:.2} s", first.as_secs_f64());
+    }
     println!();
     println!("| scenario | frames/s | frame time median / p95 (ms) | CPU time of a frame, median (ms) |");
     println!("|---|---|---|---|");
