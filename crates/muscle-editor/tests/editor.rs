@@ -3,32 +3,20 @@
 //! trip and a file from another layout is refused with a message. The solver runs on the
 //! CPU, so no GPU is needed.
 
+mod common;
+
+use common::{ScriptedDialog, click_menu, scratch_folder, setup};
 use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use face::MuscleVector;
-use muscle_editor::file_dialog::{DialogOutcome, FileDialog};
-use muscle_editor::state::{FilePurpose, Severity};
-use muscle_editor::{EditorApp, EditorSetup};
-use std::collections::VecDeque;
-use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex, OnceLock};
+use muscle_editor::EditorApp;
+use muscle_editor::state::Severity;
 use std::time::{Duration, Instant};
 
 /// Longest wait for the settle thread (a settle takes milliseconds; debug builds and a
 /// loaded machine are slower).
 const SETTLE_TIMEOUT: Duration = Duration::from_secs(30);
-
-/// The default face, built once for every test of this file.
-fn setup() -> EditorSetup {
-    static SETUP: OnceLock<(muscle_face::estimate::Model, face::Presets)> = OnceLock::new();
-    let (model, presets) = SETUP.get_or_init(|| {
-        let model = muscle_face::default_model().expect("the default model loads");
-        let presets = muscle_face::default_presets(&model.face).expect("the default presets load");
-        (model, presets)
-    });
-    EditorSetup { model: model.clone(), presets: presets.clone(), backend: gpu::Backend::Cpu, backend_notice: None }
-}
 
 fn editor(app: EditorApp) -> Harness<'static, EditorApp> {
     Harness::builder().with_size([1400.0, 1000.0]).build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app)
@@ -66,37 +54,6 @@ fn drag_slider(harness: &mut Harness<'_, EditorApp>, label: &str, share: f32) {
 fn contraction(harness: &Harness<'_, EditorApp>, name: &str) -> f32 {
     let state = harness.state().state();
     state.muscles.contractions[state.muscle_index(name).expect("a muscle of the layout")]
-}
-
-fn click_menu(harness: &mut Harness<'_, EditorApp>, menu: &str, item: &str) {
-    harness.get_by_label(menu).click();
-    harness.run_ok();
-    harness.get_by_label_contains(item).click();
-    harness.run_ok();
-}
-
-/// A dialog that picks the paths it was given, in order.
-#[derive(Clone, Default)]
-struct ScriptedDialog(Arc<Mutex<VecDeque<PathBuf>>>);
-
-impl ScriptedDialog {
-    fn will_pick(&self, path: &Path) {
-        self.0.lock().unwrap().push_back(path.to_path_buf());
-    }
-}
-
-impl FileDialog for ScriptedDialog {
-    fn choose(&mut self, _purpose: FilePurpose, _suggested: &Path) -> DialogOutcome {
-        self.0.lock().unwrap().pop_front().map_or(DialogOutcome::Cancelled, DialogOutcome::Picked)
-    }
-}
-
-/// A fresh folder for one test's files.
-fn scratch_folder(test: &str) -> PathBuf {
-    let folder = std::env::temp_dir().join(format!("muscle-editor-{}-{test}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&folder);
-    std::fs::create_dir_all(&folder).unwrap();
-    folder
 }
 
 #[test]

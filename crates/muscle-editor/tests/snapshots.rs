@@ -7,34 +7,16 @@
 //! They need a wgpu adapter (lavapipe will do). Under CI a missing adapter fails the test;
 //! elsewhere it is skipped with a notice.
 
+mod common;
+
+use common::{ScriptedDialog, model_and_presets, open_file, setup, wait_until_done};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::{Harness, SnapshotOptions};
 use face::MuscleVector;
-use muscle_editor::file_dialog::{DialogOutcome, FileDialog};
-use muscle_editor::state::{Command, FilePurpose};
-use muscle_editor::{EditorApp, EditorSetup};
+use muscle_editor::EditorApp;
+use muscle_editor::state::Command;
 use muscle_face::synthetic::{Curve, Generator, Keyframe, MarkerStyle, SequenceSpec};
-use std::collections::VecDeque;
-use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
-
-const TIMEOUT: Duration = Duration::from_secs(120);
-
-fn setup() -> EditorSetup {
-    let model = muscle_face::default_model().expect("the default model loads");
-    let presets = muscle_face::default_presets(&model.face).expect("the default presets load");
-    EditorSetup { model, presets, backend: gpu::Backend::Cpu, backend_notice: None }
-}
-
-#[derive(Clone, Default)]
-struct ScriptedDialog(Arc<Mutex<VecDeque<PathBuf>>>);
-
-impl FileDialog for ScriptedDialog {
-    fn choose(&mut self, _purpose: FilePurpose, _suggested: &Path) -> DialogOutcome {
-        self.0.lock().unwrap().pop_front().map_or(DialogOutcome::Cancelled, DialogOutcome::Picked)
-    }
-}
+use std::path::Path;
 
 /// The editor in a 1600×1000 window rendered through wgpu, or `None` (outside CI) without
 /// an adapter.
@@ -50,25 +32,6 @@ fn editor(dialog: &ScriptedDialog) -> Option<Harness<'static, EditorApp>> {
         }
         Err(error) => panic!("no wgpu adapter under CI: {error}"),
     }
-}
-
-fn wait_until_done(harness: &mut Harness<'_, EditorApp>) {
-    let start = Instant::now();
-    harness.step();
-    while harness.state().is_busy() || !harness.state().is_settled() {
-        assert!(start.elapsed() < TIMEOUT, "the job or the settle did not end within {TIMEOUT:?}");
-        std::thread::sleep(Duration::from_millis(5));
-        harness.step();
-    }
-    harness.run_ok();
-}
-
-fn open_file(harness: &mut Harness<'_, EditorApp>, dialog: &ScriptedDialog, item: &str, path: &Path) {
-    dialog.0.lock().unwrap().push_back(path.to_path_buf());
-    harness.get_by_label("File").click();
-    harness.run_ok();
-    harness.get_by_label_contains(item).click();
-    harness.run_ok();
 }
 
 /// The comparison: a pixel fails past the default colour distance, and a few hundred may
@@ -93,8 +56,7 @@ fn the_face_with_a_preset_and_its_muscle_lines() {
 fn a_photograph_pair_estimated_side_by_side() {
     let folder = std::env::temp_dir().join(format!("muscle-editor-snapshots-{}", std::process::id()));
     std::fs::create_dir_all(&folder).unwrap();
-    let model = muscle_face::default_model().unwrap();
-    let presets = muscle_face::default_presets(&model.face).unwrap();
+    let (model, presets) = model_and_presets();
     let smile = &presets.presets.iter().find(|p| p.name == "happiness").unwrap().muscles;
     let smile =
         MuscleVector { contractions: smile.contractions.iter().map(|c| 0.5 * c).collect(), jaw: 0.5 * smile.jaw };

@@ -4,86 +4,26 @@
 //! marker frames opens on the timeline, plays, scrubs, keeps a frame's edit, exports its
 //! curves and its animation; and the main screens match their snapshots.
 
+mod common;
+
+use common::{ScriptedDialog, TIMEOUT, model_and_presets, open_file, scratch_folder, setup, wait_until_done};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use face::MuscleVector;
-use muscle_editor::file_dialog::{DialogOutcome, FileDialog};
+use muscle_editor::EditorApp;
+use muscle_editor::state::Command;
 use muscle_editor::state::reference::{Fit, ReferenceLayout, summarise};
-use muscle_editor::state::{Command, FilePurpose};
-use muscle_editor::{EditorApp, EditorSetup};
 use muscle_face::synthetic::{Curve, Generator, Keyframe, MarkerStyle, SequenceSpec};
-use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
-
-/// Longest wait for a job or a settle (debug builds on a loaded machine are slow).
-const TIMEOUT: Duration = Duration::from_secs(120);
-
-fn model_and_presets() -> &'static (muscle_face::estimate::Model, face::Presets) {
-    static SETUP: OnceLock<(muscle_face::estimate::Model, face::Presets)> = OnceLock::new();
-    SETUP.get_or_init(|| {
-        let model = muscle_face::default_model().expect("the default model loads");
-        let presets = muscle_face::default_presets(&model.face).expect("the default presets load");
-        (model, presets)
-    })
-}
-
-fn setup() -> EditorSetup {
-    let (model, presets) = model_and_presets();
-    EditorSetup { model: model.clone(), presets: presets.clone(), backend: gpu::Backend::Cpu, backend_notice: None }
-}
-
-/// A dialog that picks the paths it was given, in order.
-#[derive(Clone, Default)]
-struct ScriptedDialog(Arc<Mutex<VecDeque<PathBuf>>>);
-
-impl ScriptedDialog {
-    fn will_pick(&self, path: &Path) {
-        self.0.lock().unwrap().push_back(path.to_path_buf());
-    }
-}
-
-impl FileDialog for ScriptedDialog {
-    fn choose(&mut self, _purpose: FilePurpose, _suggested: &Path) -> DialogOutcome {
-        self.0.lock().unwrap().pop_front().map_or(DialogOutcome::Cancelled, DialogOutcome::Picked)
-    }
-}
-
-fn scratch_folder(test: &str) -> PathBuf {
-    let folder = std::env::temp_dir().join(format!("muscle-editor-workflows-{}-{test}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&folder);
-    std::fs::create_dir_all(&folder).unwrap();
-    folder
-}
 
 fn editor(dialog: &ScriptedDialog) -> Harness<'static, EditorApp> {
     let app = EditorApp::new(setup(), || {}).with_file_dialog(Box::new(dialog.clone()));
     Harness::builder().with_size([1600.0, 1000.0]).build_ui_state(|ui, app: &mut EditorApp| app.ui(ui), app)
 }
 
-/// Steps until the job has ended and the face on screen is the edited vector's.
-fn wait_until_done(harness: &mut Harness<'_, EditorApp>) {
-    let start = Instant::now();
-    harness.step();
-    while harness.state().is_busy() || !harness.state().is_settled() {
-        assert!(start.elapsed() < TIMEOUT, "the job or the settle did not end within {TIMEOUT:?}");
-        std::thread::sleep(Duration::from_millis(5));
-        harness.step();
-    }
-    harness.run_ok();
-}
-
 fn click(harness: &mut Harness<'_, EditorApp>, label: &str) {
     harness.get_by_label(label).click();
-    harness.run_ok();
-}
-
-fn open_file(harness: &mut Harness<'_, EditorApp>, dialog: &ScriptedDialog, item: &str, path: &Path) {
-    dialog.will_pick(path);
-    harness.get_by_label("File").click();
-    harness.run_ok();
-    harness.get_by_label_contains(item).click();
     harness.run_ok();
 }
 
