@@ -5,7 +5,10 @@
 //!   frame, turns the view, repainted continuously;
 //! * **a slider moving**: zygomaticus major sweeps 0 → 1 → 0, a new value every frame sent
 //!   as the slider sends it (the settle thread re-solves as it goes, the view shows what has
-//!   settled);
+//!   settled). Each value's latency to the screen is timed: from when it was sent to the
+//!   start of the frame after the one that first drew its settled face (that frame has then
+//!   been rendered and presented); values a newer one overtook before they were drawn are
+//!   not counted;
 //! * **idle**: nothing changes and nothing asks for a frame (the rate is the frames the
 //!   editor draws on its own, which should be none).
 //!
@@ -61,6 +64,12 @@ struct Driver {
     pressed: bool,
     /// eframe's CPU time of each frame (the app's pass and tessellation, not the GPU's).
     cpu_ms: Vec<f64>,
+    /// Slider values sent and when, not yet drawn.
+    sent: Vec<(f32, Instant)>,
+    /// The send time of the value the last frame drew first, if it did.
+    drawn_last_frame: Option<Instant>,
+    /// Slider change → settled face on screen (ms).
+    latencies_ms: std::sync::Arc<std::sync::Mutex<Vec<f64>>>,
     process_start: Instant,
     first_pass: std::sync::Arc<std::sync::Mutex<Option<Duration>>>,
 }
@@ -107,12 +116,25 @@ impl eframe::App for Driver {
         if let Some(cpu_s) = frame.info().cpu_usage {
             self.cpu_ms.push(f64::from(cpu_s) * 1e3);
         }
+        if let Some(sent_at) = self.drawn_last_frame.take() {
+            self.latencies_ms.lock().unwrap().push((now - sent_at).as_secs_f64() * 1e3);
+        }
         if scenario == Scenario::SliderMoving {
             let t = (now - started).as_secs_f32() / SCENARIO.as_secs_f32();
             let value = 1.0 - (2.0 * t - 1.0).abs();
             self.app.apply(&ctx, Command::SetContraction { muscle: self.slider, value });
+            self.sent.push((value, now));
         }
         self.app.ui(ui);
+        if scenario == Scenario::SliderMoving {
+            // The face this frame drew: the value it was settled for, and the ones before it,
+            // which it overtook, are done with.
+            let shown = self.app.shown_muscles().contractions[self.slider];
+            if let Some(k) = self.sent.iter().position(|(v, _)| *v == shown) {
+                self.drawn_last_frame = Some(self.sent[k].1);
+                self.sent.drain(..=k);
+            }
+        }
         if scenario != Scenario::Idle {
             ctx.request_repaint();
         } else {
@@ -161,6 +183,8 @@ fn main() -> anyhow::Result<()> {
         ..Default::default()
     };
     let first_pass = std::sync::Arc::new(std::sync::Mutex::new(None));
+    let latencies = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let driver_latencies = latencies.clone();
     let (driver_results, driver_adapter, driver_first_pass) = (results.clone(), adapter.clone(), first_pass.clone());
     eframe::run_native(
         "Muscle Editor bench",
@@ -185,6 +209,9 @@ fn main() -> anyhow::Result<()> {
                 frame: 0,
                 pressed: false,
                 cpu_ms: Vec::new(),
+                sent: Vec::new(),
+                drawn_last_frame: None,
+                latencies_ms: driver_latencies,
                 process_start,
                 first_pass: driver_first_pass,
             }))
@@ -196,6 +223,13 @@ fn main() -> anyhow::Result<()> {
     if let Some(first) = *first_pass.lock().unwrap() {
         println!("start → the editor's first pass: {:.2} s", first.as_secs_f64());
     }
+    let latencies = latencies.lock().unwrap();
+    println!(
+        "slider change → settled face on screen: median {:.1} ms, p95 {:.1} ms ({} values drawn)",
+        percentile(&latencies, 0.5),
+        percentile(&latencies, 0.95),
+        latencies.len()
+    );
     println!();
     println!("| scenario | frames/s | frame time median / p95 (ms) | CPU time of a frame, median (ms) |");
     println!("|---|---|---|---|");
