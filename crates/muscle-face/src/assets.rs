@@ -30,6 +30,9 @@ pub const CAMERA: &str = "camera/default.toml";
 /// The shipped real landmark track, the default input of `estimate`.
 pub const REAL_TRACK: &str = "samples/real-smile-mediapipe-landmarks.csv";
 
+/// py-feat's map from FACS action units to the MediaPipe mesh, for out-of-model tests.
+pub const AU_MESH: &str = "pyfeat-au-mesh/au_to_mesh_pls_v4.json";
+
 /// The network file of a region, relative to the assets folder.
 pub fn network(region: face::Region) -> String {
     format!("networks/{}.json", region.name())
@@ -53,6 +56,7 @@ const BUILT_IN: &[(&str, &[u8])] = built_in!(
     "networks/right_forehead.json",
     "networks/mouth.json",
     "samples/real-smile-mediapipe-landmarks.csv",
+    "pyfeat-au-mesh/au_to_mesh_pls_v4.json",
 );
 
 /// The paths of the built-in files, relative to the assets folder.

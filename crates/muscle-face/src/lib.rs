@@ -88,10 +88,12 @@ pub fn default_model() -> anyhow::Result<estimate::Model> {
 }
 
 pub mod assets;
+pub mod au_mesh;
 pub mod estimate;
 pub mod export;
 pub mod fitting;
 pub mod frames;
+pub mod out_of_model;
 pub mod output;
 pub mod pipeline;
 pub mod refine;

@@ -3,7 +3,7 @@
 //! Editor shows it.
 //!
 //! An [`Estimation`] opens an input (marker frames on disk or in memory, a tracks CSV, an
-//! OpenFace CSV, the shipped landmark track), reads past the frames before the neutral one,
+//! OpenFace CSV, points in memory, the shipped landmark track), reads past the frames before the neutral one,
 //! fits the face to the neutral frame, and then hands out [`Event`]s in frame order: frames
 //! estimated [`EstimateParams::frames_per_batch`] at a time (their settles share the threads),
 //! and runs of frames that could not be estimated, with the reason.
@@ -32,6 +32,14 @@ pub enum Input {
     },
     /// 2D tracks, CSV `frame,index,x,y`.
     Tracks(PathBuf),
+    /// 2D points in memory, frame by frame in increasing order (a landmark tracker's output,
+    /// or a test's).
+    Points {
+        /// What to call the input in messages.
+        name: String,
+        /// The frames.
+        frames: Vec<FramePoints>,
+    },
     /// OpenFace 2.0 CSV.
     OpenFace(PathBuf),
     /// The shipped real landmark track (640×360).
@@ -317,6 +325,28 @@ impl Estimation {
                 }
                 let info = InputInfo { name: input, default_out: PathBuf::from("out").join(name), paths: inputs };
                 (markers(MarkerFrames::Files { paths, next: 0 }), info)
+            }
+            Input::Points { name, frames } => {
+                if let Some(pair) = frames.windows(2).find(|w| w[1].frame <= w[0].frame) {
+                    bail!("{name}: frame {} follows frame {}: frames must increase", pair[1].frame, pair[0].frame);
+                }
+                for frame in &frames {
+                    if let Some((v, p)) = frame
+                        .points_px
+                        .iter()
+                        .find(|(v, p)| **v as usize >= limits.vertex_count || !p.iter().all(|c| c.is_finite()))
+                    {
+                        bail!(
+                            "{name}: frame {}: point {v} at ({}, {}) is not a finite point of a vertex of the face mesh ({} vertices)",
+                            frame.frame,
+                            p[0],
+                            p[1],
+                            limits.vertex_count
+                        );
+                    }
+                }
+                let info = InputInfo { default_out: PathBuf::from("out").join(&name), name, paths: Vec::new() };
+                (Source::Frames(frames.into_iter()), info)
             }
             Input::Images { name, frames } => {
                 let info = InputInfo { default_out: PathBuf::from("out").join(&name), name, paths: Vec::new() };

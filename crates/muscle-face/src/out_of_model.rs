@@ -1,0 +1,124 @@
+//! An out-of-model test: expressions made by py-feat's map from action units to the mesh
+//! ([`crate::au_mesh`], fitted on real faces), not by this project's muscle model, fed to the
+//! estimator as 2D points, and the regenerated face scored against them on every vertex.
+//!
+//! The map's neutral face (every action unit at 0) is placed on the model's rest face by the
+//! least-squares similarity without rotation (a uniform scale and a shift: both are frontal,
+//! y up), which keeps the person's own shape: it is not the model's, and the estimator has to
+//! cope with that as with a real person. Each expression ramps from neutral to full in
+//! [`RAMP_FRAMES`] frames and is projected through the model's camera, head still.
+//!
+//! Two baselines give the numbers their scale: *no motion* (the neutral frame's points
+//! repeated) and *head only* (the neutral points moved by the best 2D affine map onto each
+//! frame's points). A regenerated face worth having is nearer the truth than both.
+
+use crate::au_mesh::AuMesh;
+use crate::fitting::Affine2;
+use anyhow::{Result, bail};
+use glam::{Vec2, Vec3};
+use render::Camera;
+
+/// Frames of a ramp, neutral first, full last (the paper's 11 steps).
+pub const RAMP_FRAMES: usize = 11;
+
+/// An expression as action units at full intensity (on the map's scale).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AuExpression {
+    /// Its name.
+    pub name: &'static str,
+    /// Its action units and their intensities.
+    pub aus: &'static [(&'static str, f32)],
+}
+
+/// The six basic emotions as EMFACS-style prototypes, within the map's 20 action units (AU16
+/// of disgust is not among them; AU10 stands beside AU9).
+pub const EXPRESSIONS: &[AuExpression] = &[
+    AuExpression { name: "happiness", aus: &[("AU06", 1.0), ("AU12", 1.0)] },
+    AuExpression { name: "sadness", aus: &[("AU01", 1.0), ("AU04", 1.0), ("AU15", 1.0), ("AU17", 1.0)] },
+    AuExpression { name: "surprise", aus: &[("AU01", 1.0), ("AU02", 1.0), ("AU05", 1.0), ("AU26", 1.0)] },
+    AuExpression {
+        name: "fear",
+        aus: &[("AU01", 1.0), ("AU02", 1.0), ("AU04", 1.0), ("AU05", 1.0), ("AU07", 1.0), ("AU20", 1.0), ("AU26", 1.0)],
+    },
+    AuExpression { name: "anger", aus: &[("AU04", 1.0), ("AU05", 1.0), ("AU07", 1.0), ("AU23", 1.0), ("AU24", 1.0)] },
+    AuExpression { name: "disgust", aus: &[("AU09", 1.0), ("AU10", 1.0), ("AU15", 1.0), ("AU17", 1.0)] },
+];
+
+/// Faces of the map placed in the model's space and camera.
+#[derive(Clone, Debug)]
+pub struct OutOfModel {
+    map: AuMesh,
+    vertices: usize,
+    /// Model cm per map unit.
+    scale: f32,
+    /// Added after scaling (cm).
+    shift_cm: Vec3,
+    camera: Camera,
+    /// Mean distance of the placed neutral face from the model's rest face (cm): how much the
+    /// person's shape differs from the model's.
+    pub shape_difference_cm: f32,
+}
+
+impl OutOfModel {
+    /// The map's faces placed on `rest_cm` (the model's rest skin, one position per vertex of
+    /// the first `rest_cm.len()` of the map's) and seen through `camera`.
+    pub fn new(map: AuMesh, rest_cm: &[[f32; 3]], camera: Camera) -> Result<Self> {
+        let neutral = map.mesh(&[])?;
+        if rest_cm.len() > neutral.len() {
+            bail!("the face has {} vertices, the AU-to-mesh map {}", rest_cm.len(), neutral.len());
+        }
+        let from: Vec<Vec3> = neutral[..rest_cm.len()].iter().map(|p| Vec3::from(*p)).collect();
+        let to: Vec<Vec3> = rest_cm.iter().map(|p| Vec3::from(*p)).collect();
+        let n = from.len() as f32;
+        let (from_mean, to_mean) = (from.iter().sum::<Vec3>() / n, to.iter().sum::<Vec3>() / n);
+        let (mut dot, mut norm) = (0.0, 0.0);
+        for (a, b) in from.iter().zip(&to) {
+            dot += (*a - from_mean).dot(*b - to_mean);
+            norm += (*a - from_mean).length_squared();
+        }
+        let scale = dot / norm.max(f32::MIN_POSITIVE);
+        let shift_cm = to_mean - scale * from_mean;
+        let shape_difference_cm =
+            from.iter().zip(&to).map(|(a, b)| (scale * *a + shift_cm).distance(*b)).sum::<f32>() / n;
+        Ok(Self { map, vertices: rest_cm.len(), scale, shift_cm, camera, shape_difference_cm })
+    }
+
+    /// The face of `aus` in the model's space (cm), one position per vertex of the model.
+    pub fn face_cm(&self, aus: &[(&str, f32)]) -> Result<Vec<[f32; 3]>> {
+        let mesh = self.map.mesh(aus)?;
+        Ok(mesh[..self.vertices].iter().map(|p| (self.scale * Vec3::from(*p) + self.shift_cm).to_array()).collect())
+    }
+
+    /// The face of `aus` in the camera's image (px), `None` where behind it.
+    pub fn face_px(&self, aus: &[(&str, f32)]) -> Result<Vec<Option<Vec2>>> {
+        Ok(self.face_cm(aus)?.iter().map(|p| self.camera.project(*p).map(Vec2::from)).collect())
+    }
+
+    /// `expression` ramped from neutral to full over [`RAMP_FRAMES`] frames, in the image.
+    pub fn ramp(&self, expression: &AuExpression) -> Result<Vec<Vec<Option<Vec2>>>> {
+        (0..RAMP_FRAMES)
+            .map(|k| {
+                let t = k as f32 / (RAMP_FRAMES - 1) as f32;
+                let aus: Vec<(&str, f32)> = expression.aus.iter().map(|&(au, full)| (au, t * full)).collect();
+                self.face_px(&aus)
+            })
+            .collect()
+    }
+}
+
+/// The mean distance between `a` and `b` over the vertices both have (px), `None` with none.
+pub fn mean_distance_px(a: &[Option<Vec2>], b: &[Option<Vec2>]) -> Option<f32> {
+    let distances: Vec<f32> = a.iter().zip(b).filter_map(|(p, q)| Some(p.as_ref()?.distance((*q)?))).collect();
+    (!distances.is_empty()).then(|| distances.iter().sum::<f32>() / distances.len() as f32)
+}
+
+/// The *head only* baseline of a frame: `neutral` moved by the least-squares 2D affine map
+/// onto `frame` (over the vertices both have).
+pub fn head_only(neutral: &[Option<Vec2>], frame: &[Option<Vec2>]) -> Vec<Option<Vec2>> {
+    let (from, to): (Vec<Vec2>, Vec<Vec2>) =
+        neutral.iter().zip(frame).filter_map(|(p, q)| Some(((*p)?, (*q)?))).unzip();
+    match Affine2::fit(&from, &to) {
+        Some(map) => neutral.iter().map(|p| p.map(|p| map.apply(p))).collect(),
+        None => neutral.to_vec(),
+    }
+}

@@ -1,0 +1,106 @@
+//! `out_of_model`: the estimator on expressions its own model did not make (see
+//! `muscle_face::out_of_model`): the six basic emotions made by py-feat's map from action units
+//! to the mesh, ramped over 11 frames, fed as 2D points (all 468, or the 42 feature points
+//! only), and the regenerated face scored on all 468 points against the truth, beside the
+//! *no motion* and *head only* baselines. Prints a table.
+//!
+//! ```text
+//! cargo run --release --bin out_of_model
+//! ```
+
+use anyhow::{Context, Result};
+use glam::Vec2;
+use muscle_face::estimate::EstimateParams;
+use muscle_face::out_of_model::{EXPRESSIONS, OutOfModel, head_only, mean_distance_px};
+use muscle_face::pipeline::{Estimated, Estimation, Input, ReadOptions, Silent};
+use muscle_face::tracks::FramePoints;
+
+/// What the estimator is given.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Points {
+    All,
+    FeaturePoints,
+}
+
+fn main() -> Result<()> {
+    let model = muscle_face::default_model()?;
+    let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("notice: {notice}"))?;
+    let surface = model.face.tissue.surface_count();
+    let rest = &model.face.tissue.rest_positions_cm[..surface];
+    let test = OutOfModel::new(muscle_face::au_mesh::AuMesh::load_default()?, rest, model.camera)?;
+    let feature_vertices: Vec<u32> = model.features.points.iter().map(|p| p.vertex).collect();
+    println!(
+        "py-feat's AU-to-mesh faces, {} frames a ramp, the model's camera; the neutral face is {:.2} cm from the model's on average",
+        muscle_face::out_of_model::RAMP_FRAMES,
+        test.shape_difference_cm
+    );
+    println!();
+    println!("| expression | input | regenerated, mean px | no motion | head only | ratio to no motion / head only |");
+    println!("|---|---|---|---|---|---|");
+    for points in [Points::All, Points::FeaturePoints] {
+        let label = match points {
+            Points::All => "all 468 points",
+            Points::FeaturePoints => "42 feature points",
+        };
+        let mut totals = [0.0f32; 3];
+        for expression in EXPRESSIONS {
+            let truth = test.ramp(expression)?;
+            let frames: Vec<FramePoints> = truth
+                .iter()
+                .enumerate()
+                .map(|(frame, px)| FramePoints {
+                    frame,
+                    points_px: px
+                        .iter()
+                        .enumerate()
+                        .filter(|(v, _)| points == Points::All || feature_vertices.contains(&(*v as u32)))
+                        .filter_map(|(v, p)| Some((v as u32, p.as_ref()?.to_array())))
+                        .collect(),
+                    missing_reason: None,
+                })
+                .collect();
+            let input = Input::Points { name: format!("{} ({label})", expression.name), frames };
+            let estimation =
+                Estimation::open(model.clone(), input, &ReadOptions::default(), &EstimateParams::default(), backend)?;
+            let Estimated { frames, missing } = estimation.collect(&mut Silent)?;
+            if !missing.is_empty() {
+                anyhow::bail!("{}: frames not estimated: {missing:?}", expression.name);
+            }
+            let mut sums = [0.0f32; 3];
+            for frame in &frames {
+                let k = frame.points.frame;
+                let regenerated: Vec<Option<Vec2>> = frame.result.regenerated_px.clone();
+                let scores = [
+                    mean_distance_px(&regenerated, &truth[k]),
+                    mean_distance_px(&truth[0], &truth[k]),
+                    mean_distance_px(&head_only(&truth[0], &truth[k]), &truth[k]),
+                ];
+                for (sum, score) in sums.iter_mut().zip(scores) {
+                    *sum += score.context("no vertex in common")?;
+                }
+            }
+            let means = sums.map(|s| s / frames.len() as f32);
+            for (total, mean) in totals.iter_mut().zip(means) {
+                *total += mean / EXPRESSIONS.len() as f32;
+            }
+            println!(
+                "| {} | {label} | {:.2} | {:.2} | {:.2} | {:.2} / {:.2} |",
+                expression.name,
+                means[0],
+                means[1],
+                means[2],
+                means[0] / means[1],
+                means[0] / means[2]
+            );
+        }
+        println!(
+            "| **mean** | {label} | **{:.2}** | {:.2} | {:.2} | **{:.2} / {:.2}** |",
+            totals[0],
+            totals[1],
+            totals[2],
+            totals[0] / totals[1],
+            totals[0] / totals[2]
+        );
+    }
+    Ok(())
+}

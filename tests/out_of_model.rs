@@ -1,0 +1,100 @@
+//! The out-of-model test's parts: py-feat's AU-to-mesh map read in the right axis order, its
+//! faces placed on the model's, and the estimator on one of its expressions beating the
+//! baselines when it is given every point.
+
+use glam::Vec2;
+use muscle_face::au_mesh::{AuMesh, VERTICES};
+use muscle_face::estimate::EstimateParams;
+use muscle_face::out_of_model::{EXPRESSIONS, OutOfModel, RAMP_FRAMES, head_only, mean_distance_px};
+use muscle_face::pipeline::{Estimation, Input, ReadOptions, Silent};
+use muscle_face::tracks::FramePoints;
+use std::sync::OnceLock;
+
+fn setup() -> &'static (muscle_face::estimate::Model, OutOfModel) {
+    static SETUP: OnceLock<(muscle_face::estimate::Model, OutOfModel)> = OnceLock::new();
+    SETUP.get_or_init(|| {
+        let model = muscle_face::default_model().unwrap();
+        let surface = model.face.tissue.surface_count();
+        let rest = model.face.tissue.rest_positions_cm[..surface].to_vec();
+        let test = OutOfModel::new(AuMesh::load_default().unwrap(), &rest, model.camera).unwrap();
+        (model, test)
+    })
+}
+
+#[test]
+fn the_map_takes_twenty_action_units_and_the_head_pose_to_478_vertices() {
+    let map = AuMesh::load_default().unwrap();
+    assert_eq!(map.inputs.len(), 23);
+    assert_eq!(map.action_units().count(), 20);
+    assert_eq!(&map.inputs[20..], ["Pitch", "Yaw", "Roll"]);
+    assert_eq!(map.mesh(&[]).unwrap().len(), VERTICES);
+    let unknown = map.mesh(&[("AU99", 1.0)]).unwrap_err().to_string();
+    assert!(unknown.contains("AU99 is not an input"), "{unknown}");
+}
+
+#[test]
+fn a_lip_corner_puller_lifts_the_mouth_corners_outward_and_a_jaw_drop_lowers_the_chin() {
+    // Read in the wrong axis order, these would move any which way.
+    let (_, test) = setup();
+    let neutral = test.face_px(&[]).unwrap();
+    let smile = test.face_px(&[("AU12", 1.0)]).unwrap();
+    let moved = |v: usize, face: &[Option<Vec2>]| face[v].unwrap() - neutral[v].unwrap();
+    // MediaPipe 61 and 291 are the mouth corners (the person's right, then left: image left,
+    // then right); image y grows downward.
+    let (right, left) = (moved(61, &smile), moved(291, &smile));
+    assert!(right.y < -1.0 && left.y < -1.0, "the corners rise: {right} {left}");
+    assert!(right.x < 0.0 && left.x > 0.0, "and move outward: {right} {left}");
+    let drop = test.face_px(&[("AU26", 1.0)]).unwrap();
+    assert!(moved(152, &drop).y > 2.0, "the chin drops: {}", moved(152, &drop));
+}
+
+#[test]
+fn the_placed_neutral_face_is_near_the_models_but_its_own() {
+    let (_, test) = setup();
+    println!("shape difference {:.3} cm", test.shape_difference_cm);
+    assert!((0.1..1.0).contains(&test.shape_difference_cm), "{}", test.shape_difference_cm);
+}
+
+#[test]
+fn given_every_point_the_regenerated_happiness_beats_no_motion_and_head_only() {
+    let (model, test) = setup();
+    let happiness = EXPRESSIONS.iter().find(|e| e.name == "happiness").unwrap();
+    let truth = test.ramp(happiness).unwrap();
+    assert_eq!(truth.len(), RAMP_FRAMES);
+    let frames = truth
+        .iter()
+        .enumerate()
+        .map(|(frame, px)| FramePoints {
+            frame,
+            points_px: px.iter().enumerate().filter_map(|(v, p)| Some((v as u32, p.as_ref()?.to_array()))).collect(),
+            missing_reason: None,
+        })
+        .collect();
+    let input = Input::Points { name: "happiness".into(), frames };
+    let estimation =
+        Estimation::open(model.clone(), input, &ReadOptions::default(), &EstimateParams::default(), gpu::Backend::Cpu)
+            .unwrap();
+    let estimated = estimation.collect(&mut Silent).unwrap();
+    assert_eq!(estimated.frames.len(), RAMP_FRAMES);
+    let mean = |score: &dyn Fn(usize, &[Option<Vec2>]) -> f32| {
+        estimated.frames.iter().map(|f| score(f.points.frame, &f.result.regenerated_px)).sum::<f32>()
+            / RAMP_FRAMES as f32
+    };
+    let regenerated = mean(&|k, r| mean_distance_px(r, &truth[k]).unwrap());
+    let no_motion = mean(&|k, _| mean_distance_px(&truth[0], &truth[k]).unwrap());
+    let head = mean(&|k, _| mean_distance_px(&head_only(&truth[0], &truth[k]), &truth[k]).unwrap());
+    println!("regenerated {regenerated:.2} px, no motion {no_motion:.2}, head only {head:.2}");
+    assert!(regenerated < no_motion && regenerated < head, "{regenerated} against {no_motion} and {head}");
+}
+
+#[test]
+fn points_in_memory_of_a_vertex_the_face_lacks_are_refused_naming_the_frame() {
+    let (model, _) = setup();
+    let frames = vec![FramePoints { frame: 0, points_px: [(9999, [1.0, 2.0])].into(), missing_reason: None }];
+    let input = Input::Points { name: "bad points".into(), frames };
+    let error =
+        Estimation::open(model.clone(), input, &ReadOptions::default(), &EstimateParams::default(), gpu::Backend::Cpu)
+            .unwrap_err()
+            .to_string();
+    assert!(error.contains("bad points: frame 0: point 9999"), "{error}");
+}
