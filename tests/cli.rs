@@ -342,6 +342,14 @@ fn frames_without_enough_points_are_reported_and_left_out_of_the_mean_or_marked(
     let muscles = std::fs::read_to_string(dir.join("omit/muscles.csv")).unwrap();
     assert_eq!(muscles.lines().count(), 1 + 34);
     assert!(!muscles.lines().any(|l| l.starts_with("12,") || l.starts_with("20,")));
+    // The action units have a row for every frame, as OpenFace: success 0 where not estimated.
+    let aus = std::fs::read_to_string(dir.join("omit/aus.csv")).unwrap();
+    assert!(aus.starts_with("frame,timestamp,success,AU01_r,AU02_r,AU04_r,"), "{}", aus.lines().next().unwrap());
+    assert_eq!(aus.lines().count(), 1 + 40);
+    let row = |frame: usize| aus.lines().find(|l| l.starts_with(&format!("{frame},"))).unwrap().to_string();
+    assert!(row(12).starts_with("12,0.400,0,") && row(12).split(',').skip(3).all(|v| v == "0.00"), "{}", row(12));
+    assert!(row(30).starts_with("30,1.000,1,"), "{}", row(30));
+    assert_eq!(omitted["action_units"].as_array().unwrap().len(), row(30).split(',').count() - 3);
 
     let (ok, _, stderr) = estimate_in(&dir, &["--tracks", "t.csv", "--out", "mark", "--missing", "mark"]);
     assert!(ok, "{stderr}");

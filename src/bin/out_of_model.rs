@@ -2,7 +2,9 @@
 //! `muscle_face::out_of_model`): the six basic emotions made by py-feat's map from action units
 //! to the mesh, ramped over 11 frames, fed as 2D points (all 468, or the 42 feature points
 //! only), and the regenerated face scored on all 468 points against the truth, beside the
-//! *no motion* and *head only* baselines. Prints a table.
+//! *no motion* and *head only* baselines. Prints a table, then the action units
+//! (`muscle_face::aus`) the estimate implies at each expression's full frame, given every
+//! point, beside the true ones.
 //!
 //! ```text
 //! cargo run --release --bin out_of_model
@@ -37,6 +39,8 @@ fn main() -> Result<()> {
     println!();
     println!("| expression | input | regenerated, mean px | no motion | head only | ratio to no motion / head only |");
     println!("|---|---|---|---|---|---|");
+    let au_map = muscle_face::aus::AuMap::new(&model.face.layout);
+    let mut peaks = Vec::new();
     for points in [Points::All, Points::FeaturePoints] {
         let label = match points {
             Points::All => "all 468 points",
@@ -65,6 +69,11 @@ fn main() -> Result<()> {
             let Estimated { frames, missing } = estimation.collect(&mut Silent)?;
             if !missing.is_empty() {
                 anyhow::bail!("{}: frames not estimated: {missing:?}", expression.name);
+            }
+            if points == Points::All
+                && let Some(last) = frames.last()
+            {
+                peaks.push((expression, last.result.muscles.clone()));
             }
             let mut sums = [0.0f32; 3];
             for frame in &frames {
@@ -102,5 +111,43 @@ fn main() -> Result<()> {
             totals[0] / totals[2]
         );
     }
+    println!();
+    println!(
+        "Action units at the full frame, given every point (intensity 0–5; listed from 1; the truth is each at 1 on py-feat's scale):"
+    );
+    println!();
+    println!("| expression | true | estimated | true ones estimated at 1 or more |");
+    println!("|---|---|---|---|");
+    let (mut found, mut asked) = (0, 0);
+    for (expression, muscles) in &peaks {
+        let intensities = au_map.intensities(muscles);
+        let mut listed: Vec<(&str, f32)> = au_map
+            .units
+            .iter()
+            .zip(&intensities)
+            .map(|((unit, _), &v)| (unit.column.trim_end_matches("_r"), v))
+            .filter(|(_, v)| *v >= 1.0)
+            .collect();
+        listed.sort_by(|a, b| b.1.total_cmp(&a.1));
+        // Only the action units the output has a column for can be found.
+        let true_aus: Vec<&str> = expression
+            .aus
+            .iter()
+            .map(|(au, _)| *au)
+            .filter(|au| au_map.units.iter().any(|(unit, _)| unit.column.trim_end_matches("_r") == *au))
+            .collect();
+        let hits = true_aus.iter().filter(|au| listed.iter().any(|(l, _)| l == *au)).count();
+        (found, asked) = (found + hits, asked + true_aus.len());
+        let estimated: Vec<String> = listed.iter().map(|(au, v)| format!("{au} {v:.1}")).collect();
+        println!(
+            "| {} | {} | {} | {hits} of {} |",
+            expression.name,
+            true_aus.join(" "),
+            estimated.join(", "),
+            true_aus.len()
+        );
+    }
+    println!();
+    println!("{found} of {asked} true action units estimated at 1 or more");
     Ok(())
 }

@@ -89,6 +89,7 @@ pub fn default_model() -> anyhow::Result<estimate::Model> {
 
 pub mod assets;
 pub mod au_mesh;
+pub mod aus;
 pub mod estimate;
 pub mod export;
 pub mod fitting;

@@ -1,5 +1,6 @@
-//! An [`Estimation`] written to an output folder: `muscles.csv`, `tracked.csv`,
-//! `regenerated.csv`, `report.json`, and for marker frames `frames/` (the regenerated face
+//! An [`Estimation`] written to an output folder: `muscles.csv`, `aus.csv` (action-unit
+//! intensities in OpenFace's columns, see [`crate::aus`]), `tracked.csv`, `regenerated.csv`,
+//! `report.json`, and for marker frames `frames/` (the regenerated face
 //! textured with the neutral frame, and side by side with the input). Everything is written
 //! into a staging folder and renamed into place when the run succeeds (see
 //! [`crate::output::Staging`]).
@@ -96,6 +97,10 @@ pub struct Summary {
 /// The run's CSV files, staged.
 struct Outputs {
     muscles: OutputFile,
+    aus: OutputFile,
+    au_map: crate::aus::AuMap,
+    /// Frames per second, for the action units' timestamps.
+    fps: f64,
     tracked: OutputFile,
     regenerated: OutputFile,
     muscle_columns: usize,
@@ -106,6 +111,8 @@ impl Outputs {
     /// The rows of a frame that was not estimated: in muscles.csv when marked, and the points
     /// it did have in tracked.csv.
     fn write_missing(&mut self, frame: usize, points: &FramePoints) -> Result<()> {
+        // As OpenFace does for a frame without a face: a row with `success` 0.
+        self.aus.write_all(self.au_map.csv_row(frame, frame as f64 / self.fps, None).as_bytes())?;
         if self.missing_rows == MissingRows::Mark {
             self.muscles.write_all(format!("{frame}{}\n", ",".repeat(self.muscle_columns)).as_bytes())?;
         }
@@ -117,6 +124,7 @@ impl Outputs {
 /// One frame's CSV rows, made before they are written.
 struct FrameOutput {
     muscles_row: String,
+    aus_row: String,
     tracked_rows: String,
     regenerated_rows: String,
 }
@@ -135,12 +143,16 @@ pub fn write_folder(
     let model = estimation.sequence().model().clone();
     let mut outputs = Outputs {
         muscles: staging.create("muscles.csv")?,
+        aus: staging.create("aus.csv")?,
+        au_map: crate::aus::AuMap::new(&model.face.layout),
+        fps: f64::from(estimation.sequence().params().fps),
         tracked: staging.create("tracked.csv")?,
         regenerated: staging.create("regenerated.csv")?,
         muscle_columns: model.face.layout.muscles.len() + 1,
         missing_rows: options.missing_rows,
     };
     outputs.muscles.write_all(tracks::muscle_csv_header(&model.face).as_bytes())?;
+    outputs.aus.write_all(outputs.au_map.csv_header().as_bytes())?;
     outputs.tracked.write_all(tracks::TRACKS_CSV_HEADER.as_bytes())?;
     outputs.regenerated.write_all(tracks::TRACKS_CSV_HEADER.as_bytes())?;
     // Marker input paints the regenerated face textured with the neutral frame.
@@ -189,6 +201,7 @@ pub fn write_folder(
     progress.finish();
     let frames_s = solve_started.elapsed().as_secs_f64();
     outputs.muscles.finish()?;
+    outputs.aus.finish()?;
     outputs.tracked.finish()?;
     outputs.regenerated.finish()?;
 
@@ -224,6 +237,7 @@ pub fn write_folder(
         "smoothing": params.smoothing.is_some(),
         "refined": params.refinement.is_some(),
         "skipped_frames": estimation.skipped_frames(),
+        "action_units": outputs.au_map.units.iter().map(|(unit, _)| unit.column).collect::<Vec<_>>(),
     });
     staging.write("report.json", serde_json::to_string_pretty(&report)?.as_bytes())?;
     stop(progress)?;
@@ -262,8 +276,10 @@ fn write_estimated(
             }
             let tracked = points.points_px.iter().map(|(&v, &p)| (v, Some(p)));
             let regenerated = (0u32..).zip(result.regenerated_px.iter().map(|p| p.map(|p| p.to_array())));
+            let timestamp_s = points.frame as f64 / outputs.fps;
             let output = FrameOutput {
                 muscles_row: tracks::muscle_csv_row(points.frame, &result.muscles),
+                aus_row: outputs.au_map.csv_row(points.frame, timestamp_s, Some(&result.muscles)),
                 tracked_rows: tracks::tracks_csv_rows(points.frame, tracked),
                 regenerated_rows: tracks::tracks_csv_rows(points.frame, regenerated),
             };
@@ -278,6 +294,7 @@ fn write_estimated(
         .collect::<Result<Vec<_>>>()?;
     for (output, row) in made {
         outputs.muscles.write_all(output.muscles_row.as_bytes())?;
+        outputs.aus.write_all(output.aus_row.as_bytes())?;
         outputs.tracked.write_all(output.tracked_rows.as_bytes())?;
         outputs.regenerated.write_all(output.regenerated_rows.as_bytes())?;
         rows.push(row);
