@@ -105,3 +105,103 @@ fn a_photo_is_read_upright_by_its_exif_orientation() {
     let found = track(&mut tracking(), read);
     assert!(found.len() >= 40, "{} of 42 markers found", found.len());
 }
+
+/// The default face's feature points through the model camera, by vertex, as the neutral
+/// frame's association starts from.
+fn chart_px() -> Vec<(u32, glam::Vec2)> {
+    let model = muscle_face::default_model().unwrap();
+    let rest = muscle_face::fitting::rest_face_px(&model.face, &model.camera);
+    model.features.points.iter().map(|p| (p.vertex, rest[p.vertex as usize].unwrap())).collect()
+}
+
+/// Markers exactly at `points`.
+fn detections(points: &[(u32, glam::Vec2)]) -> Vec<markers::Detection> {
+    points
+        .iter()
+        .map(|(_, p)| markers::Detection { centre_px: p.to_array(), area_px2: 28.0, axis_ratio: 1.0, fill_ratio: 1.0 })
+        .collect()
+}
+
+/// Whether associating `seen` (the chart moved face by face) gives every vertex its own marker.
+fn all_matched(chart: &[(u32, glam::Vec2)], seen: &[(u32, glam::Vec2)]) -> Result<(), String> {
+    let matched =
+        muscle_face::frames::associate_neutral(chart, &detections(seen), 1.0, 0).map_err(|e| format!("{e:#}"))?;
+    for (vertex, at) in seen {
+        let found = matched.iter().find(|m| m.id == *vertex).ok_or(format!("vertex {vertex} unmatched"))?;
+        if glam::Vec2::from(found.position_px).distance(*at) > 0.01 {
+            return Err(format!("vertex {vertex} took another marker"));
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn the_neutral_markers_of_faces_not_shaped_like_the_model_are_all_matched() {
+    let chart = chart_px();
+    let ys: Vec<f32> = chart.iter().map(|(_, p)| p.y).collect();
+    let (top, bottom) =
+        (ys.iter().copied().fold(f32::INFINITY, f32::min), ys.iter().copied().fold(f32::NEG_INFINITY, f32::max));
+    let height = bottom - top;
+    let centre_x = chart.iter().map(|(_, p)| p.x).sum::<f32>() / chart.len() as f32;
+    // Rough heights of the eyes and the mouth on the chart (image y grows downward).
+    let (eyes_y, mouth_y) = (top + 0.35 * height, top + 0.78 * height);
+    let bump = |y: f32, at: f32, width: f32| (-((y - at) / width).powi(2)).exp();
+    let warp = |name: &str, f: &dyn Fn(glam::Vec2) -> glam::Vec2| -> (String, Vec<(u32, glam::Vec2)>) {
+        (name.to_string(), chart.iter().map(|&(v, p)| (v, f(p))).collect())
+    };
+    let centre = glam::Vec2::new(centre_x, top + 0.5 * height);
+    let about = |p: glam::Vec2, scale: f32, angle: f32| centre + glam::Mat2::from_angle(angle) * (scale * (p - centre));
+    let longer_chin = |p: glam::Vec2| p + glam::Vec2::new(0.0, 0.6 * (p.y - mouth_y).max(0.0));
+    let wider_mouth = |p: glam::Vec2| {
+        glam::Vec2::new(centre_x + (p.x - centre_x) * (1.0 + 0.2 * bump(p.y, mouth_y, 0.08 * height)), p.y)
+    };
+    let closer_eyes = |p: glam::Vec2| {
+        glam::Vec2::new(centre_x + (p.x - centre_x) * (1.0 - 0.12 * bump(p.y, eyes_y, 0.08 * height)), p.y)
+    };
+    let faces = [
+        warp("half the size", &|p| about(p, 0.5, 0.0)),
+        warp("twice the size", &|p| about(p, 2.0, 0.0)),
+        warp("rolled 15° one way", &|p| about(p, 1.0, 15f32.to_radians())),
+        warp("rolled 15° the other", &|p| about(p, 1.0, -15f32.to_radians())),
+        warp("a longer chin", &longer_chin),
+        warp("a wider mouth", &wider_mouth),
+        warp("closer-set eyes", &closer_eyes),
+        warp("all three, rolled 10° and at 1.5 times", &|p| {
+            about(closer_eyes(wider_mouth(longer_chin(p))), 1.5, 10f32.to_radians())
+        }),
+    ];
+    let failures: Vec<String> = faces
+        .iter()
+        .filter_map(|(name, seen)| all_matched(&chart, seen).err().map(|e| format!("{name}: {e}")))
+        .collect();
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn marker_frames_of_a_face_the_model_did_not_make_are_accepted_with_every_marker_matched() {
+    let model = muscle_face::default_model().unwrap();
+    let surface = model.face.tissue.surface_count();
+    let rest = model.face.tissue.rest_positions_cm[..surface].to_vec();
+    let map = muscle_face::au_mesh::AuMesh::load_default().unwrap();
+    let test = muscle_face::out_of_model::OutOfModel::new(map, &rest, model.camera).unwrap();
+    let vertices: Vec<u32> = model.features.points.iter().map(|p| p.vertex).collect();
+    let happiness = &muscle_face::out_of_model::EXPRESSIONS[0];
+    let mut renderer = render::Renderer::new(gpu::Backend::Cpu);
+    let frames = muscle_face::out_of_model::marker_frames(
+        &test,
+        happiness,
+        &model.face.tissue.surface.triangles,
+        &vertices,
+        &mut renderer,
+    )
+    .unwrap();
+    let mut tracking = tracking();
+    let neutral = track(&mut tracking, frames[0].clone());
+    assert_eq!(neutral.len(), vertices.len(), "every marker matched on the neutral frame");
+    // Each marker is matched to its own vertex: where that vertex of the face is in the image.
+    let truth = test.face_px(&[]).unwrap();
+    for (vertex, at) in &neutral {
+        let d = glam::Vec2::from(*at).distance(truth[*vertex as usize].unwrap());
+        assert!(d < 1.5, "vertex {vertex}: the marker matched is {d} px from it");
+    }
+}

@@ -275,7 +275,7 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
     );
     let frames_note = if summary.wrote_frames { ", frames/" } else { "" };
     println!(
-        "results in {}/ (muscles.csv, tracked.csv, regenerated.csv, report.json{frames_note})",
+        "results in {}/ (muscles.csv, aus.csv, tracked.csv, regenerated.csv, report.json{frames_note})",
         summary.out_dir.display()
     );
     Ok(())

@@ -2,7 +2,8 @@
 //! `muscle_face::out_of_model`): the six basic emotions made by py-feat's map from action units
 //! to the mesh, ramped over 11 frames, fed as 2D points (all 468, or the 42 feature points
 //! only), and the regenerated face scored on all 468 points against the truth, beside the
-//! *no motion* and *head only* baselines. Prints a table, then the action units
+//! *no motion* and *head only* baselines; then the same faces rendered with green markers on
+//! the feature points, as marker frames. Prints a table, then the action units
 //! (`muscle_face::aus`) the estimate implies at each expression's full frame, given every
 //! point, beside the true ones.
 //!
@@ -14,7 +15,7 @@ use anyhow::{Context, Result};
 use glam::Vec2;
 use muscle_face::estimate::EstimateParams;
 use muscle_face::out_of_model::{EXPRESSIONS, OutOfModel, head_only, mean_distance_px};
-use muscle_face::pipeline::{Estimated, Estimation, Input, ReadOptions, Silent};
+use muscle_face::pipeline::{Estimated, EstimatedFrame, Estimation, Input, ReadOptions, Silent};
 use muscle_face::tracks::FramePoints;
 
 /// What the estimator is given.
@@ -22,6 +23,24 @@ use muscle_face::tracks::FramePoints;
 enum Points {
     All,
     FeaturePoints,
+}
+
+/// The mean over `frames` of the regenerated face's, *no motion*'s and *head only*'s distance
+/// from the `truth` (px, all vertices).
+fn scores(frames: &[EstimatedFrame], truth: &[Vec<Option<Vec2>>]) -> Result<[f32; 3]> {
+    let mut sums = [0.0f32; 3];
+    for frame in frames {
+        let k = frame.points.frame;
+        let each = [
+            mean_distance_px(&frame.result.regenerated_px, &truth[k]),
+            mean_distance_px(&truth[0], &truth[k]),
+            mean_distance_px(&head_only(&truth[0], &truth[k]), &truth[k]),
+        ];
+        for (sum, score) in sums.iter_mut().zip(each) {
+            *sum += score.context("no vertex in common")?;
+        }
+    }
+    Ok(sums.map(|s| s / frames.len().max(1) as f32))
 }
 
 fn main() -> Result<()> {
@@ -75,20 +94,7 @@ fn main() -> Result<()> {
             {
                 peaks.push((expression, last.result.muscles.clone()));
             }
-            let mut sums = [0.0f32; 3];
-            for frame in &frames {
-                let k = frame.points.frame;
-                let regenerated: Vec<Option<Vec2>> = frame.result.regenerated_px.clone();
-                let scores = [
-                    mean_distance_px(&regenerated, &truth[k]),
-                    mean_distance_px(&truth[0], &truth[k]),
-                    mean_distance_px(&head_only(&truth[0], &truth[k]), &truth[k]),
-                ];
-                for (sum, score) in sums.iter_mut().zip(scores) {
-                    *sum += score.context("no vertex in common")?;
-                }
-            }
-            let means = sums.map(|s| s / frames.len() as f32);
+            let means = scores(&frames, &truth)?;
             for (total, mean) in totals.iter_mut().zip(means) {
                 *total += mean / EXPRESSIONS.len() as f32;
             }
@@ -110,6 +116,38 @@ fn main() -> Result<()> {
             totals[0] / totals[1],
             totals[0] / totals[2]
         );
+    }
+    println!();
+    println!("Marker frames: the same ramps rendered with green markers at the 42 feature points (no blur, no noise):");
+    println!();
+    println!("| expression | result | regenerated, mean px (all 468) | no motion | head only |");
+    println!("|---|---|---|---|---|");
+    let mut renderer = render::Renderer::new(backend);
+    for expression in EXPRESSIONS {
+        let truth = test.ramp(expression)?;
+        let images = muscle_face::out_of_model::marker_frames(
+            &test,
+            expression,
+            &model.face.tissue.surface.triangles,
+            &feature_vertices,
+            &mut renderer,
+        )?;
+        let frames = images.into_iter().enumerate().collect();
+        let input = Input::Images { name: format!("{} (marker frames)", expression.name), frames };
+        let outcome =
+            Estimation::open(model.clone(), input, &ReadOptions::default(), &EstimateParams::default(), backend)
+                .and_then(|estimation| estimation.collect(&mut Silent));
+        match outcome {
+            Err(error) => {
+                let message = format!("{error:#}").replace('|', "/");
+                println!("| {} | refused: {message} | — | — | — |", expression.name);
+            }
+            Ok(Estimated { frames, missing }) => {
+                let [regenerated, no_motion, head] = scores(&frames, &truth)?;
+                let result = format!("{} frames estimated, {} runs missing", frames.len(), missing.len());
+                println!("| {} | {result} | {regenerated:.2} | {no_motion:.2} | {head:.2} |", expression.name);
+            }
+        }
     }
     println!();
     println!(

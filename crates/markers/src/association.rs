@@ -35,10 +35,15 @@ pub struct Association {
 /// Matches `detections` to `expected` markers: globally least total squared distance among the
 /// assignments that match the most markers, no pair farther apart than `gate_px`.
 pub fn associate(expected: &[ExpectedMarker], detections: &[Detection], gate_px: f32) -> Association {
+    associate_gated(expected, detections, &vec![gate_px; expected.len()])
+}
+
+/// [`associate`] with a gate for each expected marker (`gates_px[i]` for `expected[i]`): a
+/// marker whose prediction is less sure may look farther.
+pub fn associate_gated(expected: &[ExpectedMarker], detections: &[Detection], gates_px: &[f32]) -> Association {
     let predictions: Vec<[f32; 2]> = expected.iter().map(|m| m.position_px).collect();
-    let gates = vec![gate_px; expected.len()];
     let points: Vec<[f32; 2]> = detections.iter().map(|d| d.centre_px).collect();
-    let detection_index = match_points(&predictions, &gates, &points);
+    let detection_index = match_points(&predictions, gates_px, &points);
 
     let mut taken = vec![false; detections.len()];
     for &j in detection_index.iter().flatten() {

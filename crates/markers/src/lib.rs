@@ -34,7 +34,7 @@ mod frame;
 mod tracking;
 
 pub use assignment::min_cost_assignment;
-pub use association::{Association, ExpectedMarker, associate};
+pub use association::{Association, ExpectedMarker, associate, associate_gated};
 pub use colour::MarkerColour;
 pub use detection::{Detection, Detector, DetectorParams};
 pub use error::MarkerError;

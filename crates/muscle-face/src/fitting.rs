@@ -49,24 +49,36 @@ impl Affine2 {
     /// Least-squares affine map taking `from[i]` to `to[i]`; `None` with fewer than three
     /// points or when they are collinear.
     pub fn fit(from: &[Vec2], to: &[Vec2]) -> Option<Self> {
-        if from.len() < 3 || from.len() != to.len() {
+        Self::fit_weighted(from, to, None)
+    }
+
+    /// [`Affine2::fit`] with each pair weighted by `weights[i]` (positive; `None`: all 1).
+    pub fn fit_weighted(from: &[Vec2], to: &[Vec2], weights: Option<&[f32]>) -> Option<Self> {
+        if from.len() < 3 || from.len() != to.len() || weights.is_some_and(|w| w.len() != from.len()) {
             return None;
         }
-        let n = from.len() as f64;
-        let mean_from = from.iter().fold(glam::DVec2::ZERO, |a, p| a + p.as_dvec2()) / n;
-        let mean_to = to.iter().fold(glam::DVec2::ZERO, |a, p| a + p.as_dvec2()) / n;
+        let weight = |i: usize| weights.map_or(1.0, |w| f64::from(w[i]));
+        let n: f64 = (0..from.len()).map(weight).sum();
+        if n.is_nan() || n <= 0.0 {
+            return None;
+        }
+        let mean = |points: &[Vec2]| {
+            points.iter().enumerate().fold(glam::DVec2::ZERO, |a, (i, p)| a + weight(i) * p.as_dvec2()) / n
+        };
+        let (mean_from, mean_to) = (mean(from), mean(to));
         let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
         let (mut ux, mut uy, mut vx, mut vy) = (0.0, 0.0, 0.0, 0.0);
-        for (p, q) in from.iter().zip(to) {
+        for (i, (p, q)) in from.iter().zip(to).enumerate() {
+            let w = weight(i);
             let a = p.as_dvec2() - mean_from;
             let b = q.as_dvec2() - mean_to;
-            sxx += a.x * a.x;
-            sxy += a.x * a.y;
-            syy += a.y * a.y;
-            ux += b.x * a.x;
-            uy += b.x * a.y;
-            vx += b.y * a.x;
-            vy += b.y * a.y;
+            sxx += w * a.x * a.x;
+            sxy += w * a.x * a.y;
+            syy += w * a.y * a.y;
+            ux += w * b.x * a.x;
+            uy += w * b.x * a.y;
+            vx += w * b.y * a.x;
+            vy += w * b.y * a.y;
         }
         let det = sxx * syy - sxy * sxy;
         if det.abs() < 1e-9 * (sxx * syy).max(1e-30) {

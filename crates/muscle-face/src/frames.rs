@@ -275,10 +275,17 @@ impl MarkerTracking {
 }
 
 /// Matches `detections` to the points of `model` (a face's feature points, by vertex, in any
-/// image): a first guess that maps the model onto the detections' centre and spread, an
-/// assignment with a wide gate, an affine fit on the matches, and a final assignment with a
-/// tight gate (6 px on frames of [`MARKER_REFERENCE_SIZE_PX`], times `gate_scale`). Returns that assignment and the final guess of every model point; `None` when
-/// the matches do not determine a fit.
+/// image): a first guess that maps the model onto the detections' centre, spread and roll
+/// (the turn between their principal axes), an assignment with a wide gate, an affine fit on
+/// the matches, an assignment with a 12 px gate, and then a guess that bends with the face
+/// (see [`local_guess`]) before each of three more assignments, one more at 12 px and two with
+/// a tight gate (6 px on frames of [`MARKER_REFERENCE_SIZE_PX`]; the gates times `gate_scale`),
+/// where in the last one a point that the one before left unmatched may take a marker as far
+/// as the first round's gate.
+/// The bending rounds are what match a face whose proportions are not the model's (a longer
+/// chin, a wider mouth): one affine map leaves such points farther than the tight gate from
+/// their markers, their matched neighbours do not. Returns the last assignment and the last
+/// guess of every model point; `None` when the matches do not determine a fit.
 fn association_rounds(
     model: &[(u32, Vec2)],
     detections: &[markers::Detection],
@@ -294,27 +301,88 @@ fn association_rounds(
     let (cm, cs) = (centre(&model_points), centre(&seen));
     let model_spread = spread(&model_points, cm).max(1e-6);
     let scale = spread(&seen, cs) / model_spread;
-    let mut guess: Vec<Vec2> = model_points.iter().map(|p| cs + scale * (*p - cm)).collect();
-    let gates = [0.25 * spread(&seen, cs), 12.0 * gate_scale, 6.0 * gate_scale];
+    // The face's roll: the turn between the two point sets' principal axes (a face is taller
+    // than wide), taken within ±45° since an axis has no direction.
+    let axis_angle = |p: &[Vec2], c: Vec2| {
+        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+        for q in p {
+            let d = *q - c;
+            (sxx, sxy, syy) = (sxx + d.x * d.x, sxy + d.x * d.y, syy + d.y * d.y);
+        }
+        0.5 * (2.0 * sxy).atan2(sxx - syy)
+    };
+    let quarter = std::f32::consts::FRAC_PI_2;
+    let mut roll = axis_angle(&seen, cs) - axis_angle(&model_points, cm);
+    roll -= quarter * 2.0 * (roll / (quarter * 2.0)).round();
+    let turn = glam::Mat2::from_angle(roll.clamp(-quarter / 2.0, quarter / 2.0));
+    let mut guess: Vec<Vec2> = model_points.iter().map(|p| cs + scale * (turn * (*p - cm))).collect();
+    let gates = [0.25 * spread(&seen, cs), 12.0 * gate_scale, 12.0 * gate_scale, 6.0 * gate_scale, 6.0 * gate_scale];
+    let wide_px = 0.25 * spread(&seen, cs);
+    let mut matched_before: Vec<bool> = vec![true; model.len()];
     for (round, gate_px) in gates.iter().enumerate() {
         let expected: Vec<markers::ExpectedMarker> = model
             .iter()
             .zip(&guess)
             .map(|(m, g)| markers::ExpectedMarker { id: m.0, position_px: g.to_array() })
             .collect();
-        let association = markers::associate(&expected, detections, *gate_px);
-        if round == gates.len() - 1 {
+        let last = round == gates.len() - 1;
+        // In the last round a point still unmatched looks as far as the first round did: its
+        // guess is the least sure, and the detections left are few.
+        let gates_px: Vec<f32> = matched_before.iter().map(|&m| if last && !m { wide_px } else { *gate_px }).collect();
+        let association = markers::associate_gated(&expected, detections, &gates_px);
+        if last {
             return Some((association, guess));
         }
+        matched_before = association.positions_px.iter().map(Option::is_some).collect();
         let (from, to): (Vec<Vec2>, Vec<Vec2>) = model_points
             .iter()
             .zip(&association.positions_px)
             .filter_map(|(m, p)| Some((*m, Vec2::from((*p)?))))
             .unzip();
         let affine = crate::fitting::Affine2::fit(&from, &to)?;
-        guess = model_points.iter().map(|p| affine.apply(*p)).collect();
+        guess = if round == 0 {
+            model_points.iter().map(|p| affine.apply(*p)).collect()
+        } else {
+            local_guess(&model_points, &association.positions_px, &affine, model_spread)
+        };
     }
     None
+}
+
+/// Matched neighbours a point's [`local_guess`] is fitted to.
+const LOCAL_NEIGHBOURS: usize = 8;
+
+/// Where each of `model_points` lands by a moving least-squares affine map: fitted to its
+/// [`LOCAL_NEIGHBOURS`] nearest matched model points (by distance in the model), each weighted
+/// by 1 / (d² + (0.1 · `model_spread`)²), so a point follows how the face around it is
+/// stretched or shifted; `global` where fewer than four neighbours are matched or they do not
+/// determine a map.
+fn local_guess(
+    model_points: &[Vec2],
+    matches: &[Option<[f32; 2]>],
+    global: &crate::fitting::Affine2,
+    model_spread: f32,
+) -> Vec<Vec2> {
+    let matched: Vec<(Vec2, Vec2)> =
+        model_points.iter().zip(matches).filter_map(|(m, p)| Some((*m, Vec2::from((*p)?)))).collect();
+    let smooth2 = (0.1 * model_spread).powi(2);
+    model_points
+        .iter()
+        .map(|&point| {
+            let mut near: Vec<(f32, Vec2, Vec2)> =
+                matched.iter().map(|&(m, p)| (m.distance_squared(point), m, p)).collect();
+            near.sort_by(|a, b| a.0.total_cmp(&b.0));
+            near.truncate(LOCAL_NEIGHBOURS);
+            if near.len() < 4 {
+                return global.apply(point);
+            }
+            let from: Vec<Vec2> = near.iter().map(|n| n.1).collect();
+            let to: Vec<Vec2> = near.iter().map(|n| n.2).collect();
+            let weights: Vec<f32> = near.iter().map(|n| 1.0 / (n.0 + smooth2)).collect();
+            crate::fitting::Affine2::fit_weighted(&from, &to, Some(&weights))
+                .map_or(global.apply(point), |a| a.apply(point))
+        })
+        .collect()
 }
 
 /// Matches the neutral frame's markers to the feature points (see [`association_rounds`]);

@@ -122,3 +122,36 @@ pub fn head_only(neutral: &[Option<Vec2>], frame: &[Option<Vec2>]) -> Vec<Option
         None => neutral.to_vec(),
     }
 }
+
+/// `expression`'s ramp rendered through the camera (the face's `triangles`, skin-coloured)
+/// with green marker discs at `marker_vertices`, as a person wearing the markers would be
+/// filmed (no blur, no noise): the marker frames of a face the model did not make.
+pub fn marker_frames(
+    test: &OutOfModel,
+    expression: &AuExpression,
+    triangles: &[[u32; 3]],
+    marker_vertices: &[u32],
+    renderer: &mut render::Renderer,
+) -> Result<Vec<image::RgbImage>> {
+    let markers: Vec<render::Marker> = marker_vertices
+        .iter()
+        .map(|&vertex| render::Marker {
+            vertex,
+            colour: crate::synthetic::MARKER_GREEN,
+            radius_px: crate::synthetic::DEFAULT_MARKER_RADIUS_PX,
+        })
+        .collect();
+    (0..RAMP_FRAMES)
+        .map(|k| {
+            let t = k as f32 / (RAMP_FRAMES - 1) as f32;
+            let aus: Vec<(&str, f32)> = expression.aus.iter().map(|&(au, full)| (au, t * full)).collect();
+            let face_cm = test.face_cm(&aus)?;
+            let mut scene = render::Scene::new(&face_cm, triangles);
+            scene.markers = &markers;
+            let rendered = renderer.render(&test.camera, &scene)?;
+            let rgb: Vec<u8> = rendered.rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+            image::RgbImage::from_raw(rendered.width, rendered.height, rgb)
+                .ok_or_else(|| anyhow::anyhow!("a rendered frame is not width × height pixels"))
+        })
+        .collect()
+}
