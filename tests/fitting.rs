@@ -159,3 +159,35 @@ fn no_expression_moves_the_stable_vertices_by_more_than_three_pixels() {
         assert!(moved_px <= 3.0, "vertex {v} moves {moved_px:.2} px under vector {worst}");
     }
 }
+
+#[test]
+fn a_weighted_affine_fit_follows_the_heavy_points() {
+    let from = points();
+    let shifted = |p: Vec2| p + Vec2::new(5.0, 0.0);
+    // Half the points moved by (5, 0), half not: the weights decide which half the fit follows.
+    let to: Vec<Vec2> = from.iter().enumerate().map(|(i, &p)| if i % 2 == 0 { shifted(p) } else { p }).collect();
+    let weights: Vec<f32> = (0..from.len()).map(|i| if i % 2 == 0 { 1000.0 } else { 1.0 }).collect();
+    let fit = Affine2::fit_weighted(&from, &to, Some(&weights)).unwrap();
+    assert!(fit.apply(Vec2::new(50.0, 50.0)).distance(Vec2::new(55.0, 50.0)) < 0.1);
+    assert_eq!(Affine2::fit_weighted(&from, &to, None), Affine2::fit(&from, &to));
+}
+
+#[test]
+fn a_thin_plate_spline_takes_its_values_at_its_sites_and_keeps_an_affine_field_affine() {
+    use muscle_face::fitting::thin_plate;
+    let sites = points();
+    let affine = |p: Vec2| Vec2::new(0.3 * p.x - 0.1 * p.y + 2.0, 0.05 * p.x + 0.2 * p.y - 1.0);
+    let values: Vec<Vec2> = sites.iter().map(|&p| affine(p)).collect();
+    let queries = [Vec2::new(13.0, 27.0), Vec2::new(200.0, -50.0)];
+    let field = thin_plate(&sites, &values, &queries, 0.0).unwrap();
+    for (q, f) in queries.iter().zip(&field) {
+        assert!(f.distance(affine(*q)) < 1e-2, "{q}: {f} against {}", affine(*q));
+    }
+    // A bump at one site: taken there exactly, fading away from it, and smoothing lowers it.
+    let bump: Vec<Vec2> = (0..sites.len()).map(|i| if i == 3 { Vec2::new(4.0, 0.0) } else { Vec2::ZERO }).collect();
+    let exact = thin_plate(&sites, &bump, &sites, 0.0).unwrap();
+    assert!(exact.iter().zip(&bump).all(|(a, b)| a.distance(*b) < 1e-3));
+    let smoothed = thin_plate(&sites, &bump, &[sites[3]], 1e5).unwrap();
+    assert!(smoothed[0].x < 3.9 && smoothed[0].x > 0.0, "{}", smoothed[0]);
+    assert!(thin_plate(&sites[..2], &bump[..2], &queries, 0.0).is_none(), "two sites do not make a plane");
+}

@@ -98,3 +98,23 @@ fn points_in_memory_of_a_vertex_the_face_lacks_are_refused_naming_the_frame() {
             .to_string();
     assert!(error.contains("bad points: frame 0: point 9999"), "{error}");
 }
+
+#[test]
+fn given_only_the_feature_points_the_regenerated_neutral_face_takes_the_persons_shape_between_them() {
+    // Off the 42 points the person's shape is spread by a thin-plate spline; with the model's
+    // shape kept there instead, this face was 4.1 px from the truth at its neutral frame.
+    let (model, test) = setup();
+    let truth = test.face_px(&[]).unwrap();
+    let vertices: Vec<u32> = model.features.points.iter().map(|p| p.vertex).collect();
+    let points: std::collections::BTreeMap<u32, [f32; 2]> =
+        vertices.iter().map(|&v| (v, truth[v as usize].unwrap().to_array())).collect();
+    let frames = vec![FramePoints { frame: 0, points_px: points, missing_reason: None }];
+    let input = Input::Points { name: "neutral, 42 points".into(), frames };
+    let estimation =
+        Estimation::open(model.clone(), input, &ReadOptions::default(), &EstimateParams::default(), gpu::Backend::Cpu)
+            .unwrap();
+    let neutral = estimation.collect(&mut Silent).unwrap();
+    let error = mean_distance_px(&neutral.frames[0].result.regenerated_px, &truth).unwrap();
+    println!("the neutral face, all 468 points: {error:.2} px");
+    assert!(error < 2.5, "{error}");
+}

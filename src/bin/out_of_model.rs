@@ -56,8 +56,10 @@ fn main() -> Result<()> {
         test.shape_difference_cm
     );
     println!();
-    println!("| expression | input | regenerated, mean px | no motion | head only | ratio to no motion / head only |");
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "| expression | input | regenerated, mean px | no motion | head only | ratio to no motion / head only | regenerated at the neutral frame |"
+    );
+    println!("|---|---|---|---|---|---|---|");
     let au_map = muscle_face::aus::AuMap::new(&model.face.layout);
     let mut peaks = Vec::new();
     for points in [Points::All, Points::FeaturePoints] {
@@ -65,7 +67,7 @@ fn main() -> Result<()> {
             Points::All => "all 468 points",
             Points::FeaturePoints => "42 feature points",
         };
-        let mut totals = [0.0f32; 3];
+        let (mut totals, mut neutral_total) = ([0.0f32; 3], 0.0f32);
         for expression in EXPRESSIONS {
             let truth = test.ramp(expression)?;
             let frames: Vec<FramePoints> = truth
@@ -95,11 +97,14 @@ fn main() -> Result<()> {
                 peaks.push((expression, last.result.muscles.clone()));
             }
             let means = scores(&frames, &truth)?;
+            let at_neutral =
+                mean_distance_px(&frames[0].result.regenerated_px, &truth[0]).context("no vertex in common")?;
+            neutral_total += at_neutral / EXPRESSIONS.len() as f32;
             for (total, mean) in totals.iter_mut().zip(means) {
                 *total += mean / EXPRESSIONS.len() as f32;
             }
             println!(
-                "| {} | {label} | {:.2} | {:.2} | {:.2} | {:.2} / {:.2} |",
+                "| {} | {label} | {:.2} | {:.2} | {:.2} | {:.2} / {:.2} | {at_neutral:.2} |",
                 expression.name,
                 means[0],
                 means[1],
@@ -109,7 +114,7 @@ fn main() -> Result<()> {
             );
         }
         println!(
-            "| **mean** | {label} | **{:.2}** | {:.2} | {:.2} | **{:.2} / {:.2}** |",
+            "| **mean** | {label} | **{:.2}** | {:.2} | {:.2} | **{:.2} / {:.2}** | {neutral_total:.2} |",
             totals[0],
             totals[1],
             totals[2],

@@ -146,8 +146,9 @@ pub struct ParamsError {
 pub struct NeutralFit {
     /// Model image (default camera, px) → input image (px): pose, scale and proportions.
     pub model_to_image: Affine2,
-    /// Per tracked vertex, what the affine fit leaves (px): the person's own shape, added to
-    /// every regenerated frame so the regenerated neutral face is the person's.
+    /// Per vertex, the person's own shape (px), added to every regenerated frame so the
+    /// regenerated neutral face is the person's: at a tracked vertex what the affine fit
+    /// leaves, elsewhere the thin-plate spline through those (see [`spread_shape_offsets`]).
     pub shape_offsets_px: BTreeMap<u32, Vec2>,
     /// RMS residual of a similarity fit (pose and scale only), px.
     pub similarity_residual_px: f32,
@@ -159,6 +160,35 @@ pub struct NeutralFit {
     pub missing_feature_points: Vec<u32>,
     /// Of those, the ones interpolated from measured neighbours (see [`EstimateParams::interpolation_radius_cm`]).
     pub interpolated_feature_points: Vec<u32>,
+}
+
+/// Smoothing of the thin-plate spread of the person's shape (kernel units, px² ln px on the
+/// model image). A little, so that a marker's noise does not bend the face between markers;
+/// on the noise-free out-of-model test (`out_of_model`, 42 points) the regenerated face was
+/// 3.10 px from the truth with none, 3.14 px with this, 3.38 px with ten times more.
+pub const SHAPE_SMOOTHING: f64 = 50.0;
+
+/// The person's shape at every vertex of the model image `model_px` from its `measured`
+/// offsets (what the neutral frame's affine fit leaves at the tracked vertices): the measured
+/// ones as they are, the others from the thin-plate spline through them over the model image,
+/// so a vertex between markers follows them instead of keeping the model's shape. With every
+/// vertex measured (a dense landmark track) nothing is spread.
+pub fn spread_shape_offsets(measured: &BTreeMap<u32, Vec2>, model_px: &[Option<Vec2>]) -> BTreeMap<u32, Vec2> {
+    let (sites, values): (Vec<Vec2>, Vec<Vec2>) =
+        measured.iter().filter_map(|(&v, &o)| Some((model_px.get(v as usize).copied().flatten()?, o))).unzip();
+    let queries: Vec<(u32, Vec2)> = (0..model_px.len() as u32)
+        .filter(|v| !measured.contains_key(v))
+        .filter_map(|v| Some((v, model_px[v as usize]?)))
+        .collect();
+    let mut all = measured.clone();
+    if queries.is_empty() {
+        return all;
+    }
+    let at: Vec<Vec2> = queries.iter().map(|q| q.1).collect();
+    if let Some(spread) = crate::fitting::thin_plate(&sites, &values, &at, SHAPE_SMOOTHING) {
+        all.extend(queries.iter().map(|q| q.0).zip(spread));
+    }
+    all
 }
 
 /// Why a sequence cannot be estimated.
@@ -365,12 +395,13 @@ impl Sequence {
             .unzip();
         let model_to_image = Affine2::fit(&from, &to).ok_or(EstimateError::Degenerate { frame: neutral_frame })?;
         let similarity = fit_similarity(&from, &to).ok_or(EstimateError::Degenerate { frame: neutral_frame })?;
-        let shape_offsets_px = neutral_px
+        let measured_offsets: BTreeMap<u32, Vec2> = neutral_px
             .iter()
             .filter_map(|(&v, &p)| {
                 Some((v, p - model_to_image.apply(model_neutral_px.get(v as usize).copied().flatten()?)))
             })
             .collect();
+        let shape_offsets_px = spread_shape_offsets(&measured_offsets, &model_neutral_px);
         let fit = NeutralFit {
             model_to_image,
             shape_offsets_px,

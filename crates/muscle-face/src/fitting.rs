@@ -280,3 +280,94 @@ impl HeadMotion {
 /// which on a real face moves with the jaw.
 pub const STABLE_VERTICES: [u32; 20] =
     [197, 195, 5, 4, 1, 19, 21, 251, 162, 389, 127, 356, 34, 264, 234, 454, 227, 447, 93, 323];
+
+/// The thin-plate spline through `values[i]` at `sites[i]` (2D), evaluated at `queries`: the
+/// smoothest 2D field (least bending energy) that takes those values there and is affine far
+/// away. `smoothing` (≥ 0, in the kernel's units) relaxes it toward a fit rather than an
+/// interpolation, for noisy values. `None` with fewer than three sites or when they are
+/// collinear.
+pub fn thin_plate(sites: &[Vec2], values: &[Vec2], queries: &[Vec2], smoothing: f64) -> Option<Vec<Vec2>> {
+    let n = sites.len();
+    if n < 3 || values.len() != n {
+        return None;
+    }
+    let kernel = |a: Vec2, b: Vec2| {
+        let r2 = f64::from(a.distance_squared(b));
+        if r2 <= 0.0 { 0.0 } else { 0.5 * r2 * r2.ln() }
+    };
+    // [K + sI, P; Pᵀ, 0] [w; a] = [v; 0], P = [1 x y], for x and y at once.
+    let size = n + 3;
+    let mut m = vec![0.0f64; size * size];
+    let mut rhs = vec![[0.0f64; 2]; size];
+    for i in 0..n {
+        for j in 0..n {
+            m[i * size + j] = kernel(sites[i], sites[j]) + if i == j { smoothing } else { 0.0 };
+        }
+        let p = [1.0, f64::from(sites[i].x), f64::from(sites[i].y)];
+        for (k, &pk) in p.iter().enumerate() {
+            m[i * size + n + k] = pk;
+            m[(n + k) * size + i] = pk;
+        }
+        rhs[i] = [f64::from(values[i].x), f64::from(values[i].y)];
+    }
+    let solution = solve_dense(&mut m, &mut rhs, size)?;
+    Some(
+        queries
+            .iter()
+            .map(|&q| {
+                let mut out = [solution[n][0], solution[n][1]];
+                for c in 0..2 {
+                    out[c] += solution[n + 1][c] * f64::from(q.x) + solution[n + 2][c] * f64::from(q.y);
+                }
+                for (i, &s) in sites.iter().enumerate() {
+                    let k = kernel(q, s);
+                    out[0] += solution[i][0] * k;
+                    out[1] += solution[i][1] * k;
+                }
+                Vec2::new(out[0] as f32, out[1] as f32)
+            })
+            .collect(),
+    )
+}
+
+/// Solves `m x = rhs` (`size × size`, row-major; two right-hand sides) by Gaussian elimination
+/// with partial pivoting; `None` when `m` is singular.
+fn solve_dense(m: &mut [f64], rhs: &mut [[f64; 2]], size: usize) -> Option<Vec<[f64; 2]>> {
+    let scale = m.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(f64::MIN_POSITIVE);
+    for col in 0..size {
+        let pivot = (col..size).max_by(|&a, &b| m[a * size + col].abs().total_cmp(&m[b * size + col].abs()))?;
+        if m[pivot * size + col].abs() <= 1e-12 * scale {
+            return None;
+        }
+        if pivot != col {
+            for k in 0..size {
+                m.swap(col * size + k, pivot * size + k);
+            }
+            rhs.swap(col, pivot);
+        }
+        for row in col + 1..size {
+            let factor = m[row * size + col] / m[col * size + col];
+            if factor == 0.0 {
+                continue;
+            }
+            for k in col..size {
+                m[row * size + k] -= factor * m[col * size + k];
+            }
+            let above = rhs[col];
+            for (value, a) in rhs[row].iter_mut().zip(above) {
+                *value -= factor * a;
+            }
+        }
+    }
+    let mut x = vec![[0.0f64; 2]; size];
+    for row in (0..size).rev() {
+        for c in 0..2 {
+            let mut sum = rhs[row][c];
+            for k in row + 1..size {
+                sum -= m[row * size + k] * x[k][c];
+            }
+            x[row][c] = sum / m[row * size + row];
+        }
+    }
+    Some(x)
+}
