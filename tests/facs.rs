@@ -29,9 +29,10 @@ enum Direction {
     AwayFromMidline,
 }
 
-/// What the default layout does not make, measured: AU6 lifts the cheeks 0.05 cm (a real
-/// cheek raiser lifts them about a centimetre), AU7 lowers the lower lids (by 0.07 cm) where it
-/// should raise them, AU23 draws the lip corners in 0.03 cm.
+/// What the default layout does not make, measured: AU6 lifts the cheeks 0.05 cm (py-feat's
+/// map of real faces lifts them 0.33 cm at its AU6 of 1), AU7 lowers the lower lids (by
+/// 0.07 cm) where it should raise them (py-feat's: 0.17 cm up), AU23 draws the lip corners in
+/// 0.03 cm.
 const NOT_MADE: [&str; 3] = ["AU06_r", "AU07_r", "AU23_r"];
 
 const EXPECTATIONS: &[Expectation] = &[
