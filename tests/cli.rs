@@ -508,6 +508,11 @@ fn marker_frames_without_markers_are_reported_and_estimation_resumes_after_them(
     assert_eq!((report["frames"].as_u64(), report["frames_missing"].as_u64()), (Some(9), Some(3)));
     let run = &report["missing_frames"][0];
     assert_eq!((run["first"].as_u64(), run["last"].as_u64()), (Some(4), Some(6)));
+    // The neutral frame's matching, and how sure it is.
+    let neutral = &report["neutral_markers"];
+    assert_eq!((neutral["matched"].as_u64(), neutral["expected"].as_u64()), (Some(42), Some(42)), "{neutral}");
+    assert!(neutral["max_residual_px"].as_f64().unwrap() < 2.0, "{neutral}");
+    assert!(neutral["ambiguous_vertices"].as_array().unwrap().is_empty(), "{neutral}");
     // As many markers as in the sequence without the gap (the eyelids hide a few).
     let (_, uninterrupted) = seen_after_the_gap(&whole);
     assert_eq!(after, uninterrupted);

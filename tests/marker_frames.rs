@@ -124,8 +124,11 @@ fn detections(points: &[(u32, glam::Vec2)]) -> Vec<markers::Detection> {
 
 /// Whether associating `seen` (the chart moved face by face) gives every vertex its own marker.
 fn all_matched(chart: &[(u32, glam::Vec2)], seen: &[(u32, glam::Vec2)]) -> Result<(), String> {
-    let matched =
+    let (matched, quality) =
         muscle_face::frames::associate_neutral(chart, &detections(seen), 1.0, 0).map_err(|e| format!("{e:#}"))?;
+    if quality.matched != chart.len() {
+        return Err(format!("{} of {} matched", quality.matched, quality.expected));
+    }
     for (vertex, at) in seen {
         let found = matched.iter().find(|m| m.id == *vertex).ok_or(format!("vertex {vertex} unmatched"))?;
         if glam::Vec2::from(found.position_px).distance(*at) > 0.01 {
@@ -198,6 +201,12 @@ fn marker_frames_of_a_face_the_model_did_not_make_are_accepted_with_every_marker
     let mut tracking = tracking();
     let neutral = track(&mut tracking, frames[0].clone());
     assert_eq!(neutral.len(), vertices.len(), "every marker matched on the neutral frame");
+    // The matching says how sure it is: every marker near where the bent face put it.
+    let quality = tracking.neutral_match.clone().expect("the neutral frame was matched");
+    let (mean, max) = quality.residual_summary_px();
+    println!("residuals: mean {mean:.2} px, largest {max:.2} px; ambiguous {:?}", quality.ambiguous);
+    assert_eq!((quality.matched, quality.expected), (42, 42));
+    assert!(max < 3.0, "{quality:?}");
     // Each marker is matched to its own vertex: where that vertex of the face is in the image.
     let truth = test.face_px(&[]).unwrap();
     for (vertex, at) in &neutral {

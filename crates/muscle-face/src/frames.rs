@@ -216,6 +216,36 @@ pub struct MarkerTracking {
     frame_scale: f32,
     /// How often the markers were matched again.
     pub reacquisitions: usize,
+    /// How the neutral frame's markers were matched, once they are.
+    pub neutral_match: Option<NeutralMatch>,
+}
+
+/// Two detections nearer than this to a point's guess, apart by less than this (px on frames
+/// of [`MARKER_REFERENCE_SIZE_PX`]), make its match ambiguous.
+pub const AMBIGUITY_MARGIN_PX: f32 = 3.0;
+
+/// How sure the neutral frame's matching of markers to feature points is.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NeutralMatch {
+    /// Feature points matched to a marker.
+    pub matched: usize,
+    /// Feature points on the placement chart.
+    pub expected: usize,
+    /// Per matched vertex, how far its marker is from where the fitted face put it (px): small
+    /// when the face fits the markers, large where it had to bend far.
+    pub residuals_px: Vec<(u32, f32)>,
+    /// Matched vertices for which another marker was nearly as near (within
+    /// [`AMBIGUITY_MARGIN_PX`] of the one taken): the matches to check.
+    pub ambiguous: Vec<u32>,
+}
+
+impl NeutralMatch {
+    /// The mean and the largest residual (px).
+    pub fn residual_summary_px(&self) -> (f32, f32) {
+        let n = self.residuals_px.len().max(1) as f32;
+        let mean = self.residuals_px.iter().map(|r| r.1).sum::<f32>() / n;
+        (mean, self.residuals_px.iter().map(|r| r.1).fold(0.0, f32::max))
+    }
 }
 
 impl MarkerTracking {
@@ -232,6 +262,7 @@ impl MarkerTracking {
             neutral_px: Vec::new(),
             frame_scale: 1.0,
             reacquisitions: 0,
+            neutral_match: None,
         }
     }
 
@@ -245,8 +276,10 @@ impl MarkerTracking {
                 let params = markers::TrackerParams::default().scaled(factor);
                 let mut detector = markers::Detector::new(params.detector)?;
                 let detections = detector.detect(view);
-                let expected = associate_neutral(&self.model_feature_px, &detections, factor, self.allowed_missing)
-                    .context("the neutral frame")?;
+                let (expected, quality) =
+                    associate_neutral(&self.model_feature_px, &detections, factor, self.allowed_missing)
+                        .context("the neutral frame")?;
+                self.neutral_match = Some(quality);
                 self.frame_scale = factor;
                 self.neutral_px = expected.iter().map(|m| (m.id, Vec2::from(m.position_px))).collect();
                 self.tracking.insert((markers::Tracker::new(params, &expected)?, detector))
@@ -392,7 +425,7 @@ pub fn associate_neutral(
     detections: &[markers::Detection],
     gate_scale: f32,
     allowed_missing: usize,
-) -> Result<Vec<markers::ExpectedMarker>> {
+) -> Result<(Vec<markers::ExpectedMarker>, NeutralMatch)> {
     let expected_count = model.len();
     if detections.len() + allowed_missing < expected_count {
         bail!(
@@ -400,7 +433,7 @@ pub fn associate_neutral(
             detections.len()
         );
     }
-    let (association, _) =
+    let (association, guess) =
         association_rounds(model, detections, gate_scale).context("the markers do not form a face")?;
     if association.missing_ids.len() > allowed_missing {
         bail!(
@@ -416,9 +449,27 @@ pub fn associate_neutral(
             association.missing_ids
         );
     }
-    Ok(model
+    let seen: Vec<Vec2> = detections.iter().map(|d| Vec2::from(d.centre_px)).collect();
+    let mut quality = NeutralMatch {
+        matched: expected_count - association.missing_ids.len(),
+        expected: expected_count,
+        residuals_px: Vec::new(),
+        ambiguous: Vec::new(),
+    };
+    for ((m, g), j) in model.iter().zip(&guess).zip(&association.detection_index) {
+        let Some(j) = *j else { continue };
+        let taken = g.distance(seen[j]);
+        quality.residuals_px.push((m.0, taken));
+        let other =
+            seen.iter().enumerate().filter(|&(k, _)| k != j).map(|(_, p)| g.distance(*p)).fold(f32::INFINITY, f32::min);
+        if other - taken < AMBIGUITY_MARGIN_PX * gate_scale {
+            quality.ambiguous.push(m.0);
+        }
+    }
+    let markers = model
         .iter()
         .zip(&association.positions_px)
         .filter_map(|(m, p)| Some(markers::ExpectedMarker { id: m.0, position_px: (*p)? }))
-        .collect())
+        .collect();
+    Ok((markers, quality))
 }

@@ -232,6 +232,16 @@ pub fn write_folder(
         "missing_frames": missing.json(),
         "missing_rows": match options.missing_rows { MissingRows::Omit => "omitted", MissingRows::Mark => "marked" },
         "marker_reacquisitions": estimation.marker_reacquisitions(),
+        "neutral_markers": estimation.neutral_match().map(|m| {
+            let (mean, max) = m.residual_summary_px();
+            serde_json::json!({
+                "matched": m.matched,
+                "expected": m.expected,
+                "mean_residual_px": mean,
+                "max_residual_px": max,
+                "ambiguous_vertices": m.ambiguous,
+            })
+        }),
         "seconds": {"total": started.elapsed().as_secs_f64(), "frames": frames_s},
         "frames_per_second": rows.len() as f64 / frames_s.max(1e-9),
         "smoothing": params.smoothing.is_some(),

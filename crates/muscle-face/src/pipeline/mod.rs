@@ -436,6 +436,14 @@ impl Estimation {
         }
     }
 
+    /// How the neutral frame's markers were matched to the feature points (marker input).
+    pub fn neutral_match(&self) -> Option<&frames::NeutralMatch> {
+        match &self.source {
+            Source::Markers(source) => source.tracking.neutral_match.as_ref(),
+            _ => None,
+        }
+    }
+
     /// How often the markers were matched again after being lost.
     pub fn marker_reacquisitions(&self) -> usize {
         match &self.source {
