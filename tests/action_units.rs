@@ -7,7 +7,6 @@ use muscle_face::aus::{ACTION_UNITS, AuMap, MAX_INTENSITY};
 use muscle_face::estimate::EstimateParams;
 use muscle_face::out_of_model::{EXPRESSIONS, OutOfModel};
 use muscle_face::pipeline::{Estimation, Input, ReadOptions, Silent};
-use muscle_face::tracks::FramePoints;
 
 fn model() -> muscle_face::estimate::Model {
     muscle_face::default_model().unwrap()
@@ -82,19 +81,7 @@ fn on_faces_the_model_did_not_make_the_estimated_action_units_are_printed_and_a_
     let map = AuMap::new(&model.face.layout);
     for expression in EXPRESSIONS {
         let truth = test.ramp(expression).unwrap();
-        let frames = truth
-            .iter()
-            .enumerate()
-            .map(|(frame, px)| FramePoints {
-                frame,
-                points_px: px
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(v, p)| Some((v as u32, p.as_ref()?.to_array())))
-                    .collect(),
-                missing_reason: None,
-            })
-            .collect();
+        let frames = muscle_face::out_of_model::as_points(&truth, |_| true);
         let input = Input::Points { name: expression.name.into(), frames };
         let estimation = Estimation::open(
             model.clone(),

@@ -61,15 +61,7 @@ fn given_every_point_the_regenerated_happiness_beats_no_motion_and_head_only() {
     let happiness = EXPRESSIONS.iter().find(|e| e.name == "happiness").unwrap();
     let truth = test.ramp(happiness).unwrap();
     assert_eq!(truth.len(), RAMP_FRAMES);
-    let frames = truth
-        .iter()
-        .enumerate()
-        .map(|(frame, px)| FramePoints {
-            frame,
-            points_px: px.iter().enumerate().filter_map(|(v, p)| Some((v as u32, p.as_ref()?.to_array()))).collect(),
-            missing_reason: None,
-        })
-        .collect();
+    let frames = muscle_face::out_of_model::as_points(&truth, |_| true);
     let input = Input::Points { name: "happiness".into(), frames };
     let estimation =
         Estimation::open(model.clone(), input, &ReadOptions::default(), &EstimateParams::default(), gpu::Backend::Cpu)

@@ -16,7 +16,6 @@ use glam::Vec2;
 use muscle_face::estimate::EstimateParams;
 use muscle_face::out_of_model::{EXPRESSIONS, OutOfModel, head_only, mean_distance_px};
 use muscle_face::pipeline::{Estimated, EstimatedFrame, Estimation, Input, ReadOptions, Silent};
-use muscle_face::tracks::FramePoints;
 
 /// What the estimator is given.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -70,20 +69,9 @@ fn main() -> Result<()> {
         let (mut totals, mut neutral_total) = ([0.0f32; 3], 0.0f32);
         for expression in EXPRESSIONS {
             let truth = test.ramp(expression)?;
-            let frames: Vec<FramePoints> = truth
-                .iter()
-                .enumerate()
-                .map(|(frame, px)| FramePoints {
-                    frame,
-                    points_px: px
-                        .iter()
-                        .enumerate()
-                        .filter(|(v, _)| points == Points::All || feature_vertices.contains(&(*v as u32)))
-                        .filter_map(|(v, p)| Some((v as u32, p.as_ref()?.to_array())))
-                        .collect(),
-                    missing_reason: None,
-                })
-                .collect();
+            let frames = muscle_face::out_of_model::as_points(&truth, |v| {
+                points == Points::All || feature_vertices.contains(&v)
+            });
             let input = Input::Points { name: format!("{} ({label})", expression.name), frames };
             let estimation =
                 Estimation::open(model.clone(), input, &ReadOptions::default(), &EstimateParams::default(), backend)?;

@@ -155,3 +155,21 @@ pub fn marker_frames(
         })
         .collect()
 }
+
+/// A ramp's faces in the image (from [`OutOfModel::ramp`]) as the estimator's input, frame
+/// by frame from 0: the points of the vertices `keep` accepts (all of them, or the feature
+/// points only).
+pub fn as_points(ramp: &[Vec<Option<Vec2>>], keep: impl Fn(u32) -> bool) -> Vec<crate::tracks::FramePoints> {
+    ramp.iter()
+        .enumerate()
+        .map(|(frame, px)| crate::tracks::FramePoints {
+            frame,
+            points_px: (0u32..)
+                .zip(px)
+                .filter(|&(v, _)| keep(v))
+                .filter_map(|(v, p)| Some((v, p.as_ref()?.to_array())))
+                .collect(),
+            missing_reason: None,
+        })
+        .collect()
+}
