@@ -1,167 +1,81 @@
-//! Each action unit of `muscle_face::aus` made by its muscles alone (at full contraction; the
-//! jaw for AU26), settled, and the skin's motion checked against what the FACS manual says the
-//! action unit does, at MediaPipe vertices of the region it names (the model's frame: x toward
-//! the person's left, y up, z toward the viewer; cm). The table of every action unit's motion
-//! is printed. Three the layout cannot make (see [`NOT_MADE`]) are listed, not asserted; every
-//! other must hold.
+//! Each FACS action unit's preset (`[action_units]` of `assets/presets.toml`: its muscles
+//! alone at full contraction, the jaw for AU26 and AU27) settled, and the skin's motion checked
+//! against what the FACS manual says the action unit does, at MediaPipe vertices of the region
+//! it names (the model's frame: x toward the person's left, y up, z toward the viewer; cm).
+//! The table of every action unit's motion is printed. What the layout cannot make (see
+//! [`NOT_MADE`]) is listed, not asserted; every other must hold.
 
-use face::MuscleVector;
+use face::{PresetGroup, Presets};
 use glam::Vec3;
 use muscle_face::aus::AuMap;
 
 /// A movement FACS describes: at these vertices, along this direction (model frame), by at
 /// least this much (cm, the mean over the vertices).
 struct Expectation {
-    column: &'static str,
+    preset: &'static str,
     what: &'static str,
     vertices: &'static [u32],
-    /// The direction of motion.
     direction: Direction,
     min_cm: f32,
 }
 
-/// Up and down along y; toward and away from the midline along x, by the vertex's side.
+/// Up and down along y; toward and away from the midline along x, by the vertex's side;
+/// forward along z, toward the viewer.
 #[derive(Clone, Copy)]
 enum Direction {
     Up,
     Down,
     TowardMidline,
     AwayFromMidline,
+    Forward,
 }
 
-/// What the default layout does not make, measured: AU6 lifts the cheeks 0.05 cm (py-feat's
-/// map of real faces lifts them 0.33 cm at its AU6 of 1), AU7 lowers the lower lids (by
-/// 0.07 cm) where it should raise them (py-feat's: 0.17 cm up), AU23 draws the lip corners in
-/// 0.03 cm.
-const NOT_MADE: [&str; 3] = ["AU06_r", "AU07_r", "AU23_r"];
+/// What the default layout does not make, measured: AU23 draws the lip corners in by 0.03 cm,
+/// and AU43 lowers the upper lids by about a quarter of the eye's opening (0.17 of 0.67 cm):
+/// the eye does not close.
+const NOT_MADE: [(&str, &str); 2] = [("AU23", "lip corners drawn in"), ("AU43", "upper lids close the eye")];
+
+const fn expect(
+    preset: &'static str,
+    what: &'static str,
+    vertices: &'static [u32],
+    direction: Direction,
+    min_cm: f32,
+) -> Expectation {
+    Expectation { preset, what, vertices, direction, min_cm }
+}
+
+use Direction::{AwayFromMidline, Down, Forward, TowardMidline, Up};
 
 const EXPECTATIONS: &[Expectation] = &[
-    Expectation {
-        column: "AU01_r",
-        what: "inner brows rise",
-        vertices: &[107, 336],
-        direction: Direction::Up,
-        min_cm: 0.1,
-    },
-    Expectation {
-        column: "AU02_r",
-        what: "outer brows rise",
-        vertices: &[70, 300],
-        direction: Direction::Up,
-        min_cm: 0.1,
-    },
-    Expectation {
-        column: "AU04_r",
-        what: "inner brows drawn together",
-        vertices: &[107, 336],
-        direction: Direction::TowardMidline,
-        min_cm: 0.05,
-    },
-    Expectation {
-        column: "AU04_r",
-        what: "inner brows lowered",
-        vertices: &[107, 336],
-        direction: Direction::Down,
-        min_cm: 0.05,
-    },
-    Expectation {
-        column: "AU05_r",
-        what: "upper lids rise",
-        vertices: &[159, 386],
-        direction: Direction::Up,
-        min_cm: 0.05,
-    },
-    Expectation {
-        column: "AU06_r",
-        what: "cheeks (infraorbital triangle) rise",
-        vertices: &[116, 345, 117, 346],
-        direction: Direction::Up,
-        min_cm: 0.1,
-    },
-    Expectation {
-        column: "AU07_r",
-        what: "lower lids rise",
-        vertices: &[145, 374],
-        direction: Direction::Up,
-        min_cm: 0.05,
-    },
-    Expectation {
-        column: "AU09_r",
-        what: "nose sides rise",
-        vertices: &[129, 358],
-        direction: Direction::Up,
-        min_cm: 0.05,
-    },
-    Expectation {
-        column: "AU10_r",
-        what: "upper lip rises",
-        vertices: &[0, 37, 267],
-        direction: Direction::Up,
-        min_cm: 0.05,
-    },
-    Expectation {
-        column: "AU12_r",
-        what: "lip corners rise",
-        vertices: &[61, 291],
-        direction: Direction::Up,
-        min_cm: 0.1,
-    },
-    Expectation {
-        column: "AU12_r",
-        what: "lip corners pulled outward",
-        vertices: &[61, 291],
-        direction: Direction::AwayFromMidline,
-        min_cm: 0.1,
-    },
-    Expectation {
-        column: "AU14_r",
-        what: "lip corners tightened, pulled sideways",
-        vertices: &[61, 291],
-        direction: Direction::AwayFromMidline,
-        min_cm: 0.03,
-    },
-    Expectation {
-        column: "AU15_r",
-        what: "lip corners pulled down",
-        vertices: &[61, 291],
-        direction: Direction::Down,
-        min_cm: 0.1,
-    },
-    Expectation {
-        column: "AU17_r",
-        what: "chin boss and lower lip pushed up",
-        vertices: &[17, 200],
-        direction: Direction::Up,
-        min_cm: 0.05,
-    },
-    Expectation {
-        column: "AU20_r",
-        what: "lips stretched sideways",
-        vertices: &[61, 291],
-        direction: Direction::AwayFromMidline,
-        min_cm: 0.1,
-    },
-    Expectation {
-        column: "AU23_r",
-        what: "lip corners drawn in (lips narrowed)",
-        vertices: &[61, 291],
-        direction: Direction::TowardMidline,
-        min_cm: 0.03,
-    },
-    Expectation {
-        column: "AU25_r",
-        what: "lower lip drops from the upper (lips part)",
-        vertices: &[14, 17],
-        direction: Direction::Down,
-        min_cm: 0.05,
-    },
-    Expectation {
-        column: "AU26_r",
-        what: "chin drops (jaw drop)",
-        vertices: &[152, 175],
-        direction: Direction::Down,
-        min_cm: 0.3,
-    },
+    expect("AU01", "inner brows rise", &[107, 336], Up, 0.1),
+    expect("AU02", "outer brows rise", &[70, 300], Up, 0.1),
+    expect("AU04", "inner brows drawn together", &[107, 336], TowardMidline, 0.05),
+    expect("AU04", "inner brows lowered", &[107, 336], Down, 0.05),
+    expect("AU05", "upper lids rise", &[159, 386], Up, 0.05),
+    // The infraorbital triangle: under the lower lid, between the nose and the cheekbone.
+    expect("AU06", "infraorbital triangle rises", &[330, 347, 348, 101, 118, 119], Up, 0.2),
+    expect("AU06", "skin over the cheekbones rises", &[345, 346, 116, 117], Up, 0.05),
+    expect("AU06", "lower lids pushed up", &[145, 374], Up, 0.1),
+    expect("AU07", "lower lids rise", &[145, 374], Up, 0.05),
+    expect("AU09", "nose sides rise", &[129, 358], Up, 0.05),
+    expect("AU09", "infraorbital triangle rises", &[330, 101], Up, 0.05),
+    expect("AU10", "upper lip rises", &[0, 37, 267], Up, 0.05),
+    expect("AU12", "lip corners rise", &[61, 291], Up, 0.1),
+    expect("AU12", "lip corners pulled outward", &[61, 291], AwayFromMidline, 0.1),
+    expect("AU14", "lip corners tightened, pulled sideways", &[61, 291], AwayFromMidline, 0.03),
+    expect("AU15", "lip corners pulled down", &[61, 291], Down, 0.1),
+    expect("AU16", "lower lip pulled down", &[17, 84, 314], Down, 0.1),
+    expect("AU17", "chin boss and lower lip pushed up", &[17, 200], Up, 0.05),
+    expect("AU18", "lip corners drawn toward the midline", &[61, 291], TowardMidline, 0.05),
+    expect("AU20", "lips stretched sideways", &[61, 291], AwayFromMidline, 0.1),
+    expect("AU22", "lips pushed forward (funnel)", &[0, 17], Forward, 0.05),
+    expect("AU23", "lip corners drawn in", &[61, 291], TowardMidline, 0.05),
+    expect("AU24", "lower lip pressed up against the upper", &[14, 17], Up, 0.03),
+    expect("AU25", "lower lip drops from the upper (lips part)", &[14, 17], Down, 0.05),
+    expect("AU26", "chin drops (jaw drop)", &[152, 175], Down, 0.3),
+    expect("AU27", "chin drops far (mouth stretch)", &[152, 175], Down, 1.0),
+    expect("AU43", "upper lids close the eye", &[159, 386], Down, 0.5),
 ];
 
 /// The mean motion (cm) of `vertices` along `direction`.
@@ -172,49 +86,81 @@ fn along(moved: &[Vec3], vertices: &[u32], direction: Direction, rest: &[[f32; 3
             let d = moved[v as usize];
             let side = rest[v as usize][0].signum();
             match direction {
-                Direction::Up => d.y,
-                Direction::Down => -d.y,
-                Direction::TowardMidline => -side * d.x,
-                Direction::AwayFromMidline => side * d.x,
+                Up => d.y,
+                Down => -d.y,
+                TowardMidline => -side * d.x,
+                AwayFromMidline => side * d.x,
+                Forward => d.z,
             }
         })
         .collect();
     amounts.iter().sum::<f32>() / amounts.len() as f32
 }
 
+fn presets(face: &face::Face) -> Presets {
+    muscle_face::default_presets(face).unwrap()
+}
+
+#[test]
+fn there_is_a_preset_for_each_main_action_unit() {
+    let face = muscle_face::default_face().unwrap();
+    let names: Vec<String> = presets(&face).group(PresetGroup::ActionUnit).map(|p| p.name.clone()).collect();
+    let wanted = [1, 2, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16, 17, 18, 20, 22, 23, 24, 25, 26, 27, 43];
+    let wanted: Vec<String> = wanted.iter().map(|n| format!("AU{n:02}")).collect();
+    assert_eq!(names, wanted);
+    for name in &wanted {
+        assert!(EXPECTATIONS.iter().any(|e| e.preset == name), "{name} has no check");
+    }
+}
+
+#[test]
+fn the_action_unit_presets_contract_the_muscles_aus_csv_reads_them_from() {
+    let face = muscle_face::default_face().unwrap();
+    let presets = presets(&face);
+    let map = AuMap::new(&face.layout);
+    for (unit, muscles) in &map.units {
+        let name = &unit.column[..4];
+        let preset = presets.get(name).unwrap_or_else(|| panic!("no preset {name}"));
+        let contracted: Vec<usize> = (0..face.layout.len()).filter(|&m| preset.muscles.contractions[m] > 0.0).collect();
+        assert_eq!(&contracted, muscles, "{name}: the preset's muscles are not aus.csv's");
+        if muscles.is_empty() {
+            assert!(preset.muscles.jaw > 0.0, "{name} is the jaw's");
+        }
+    }
+}
+
 #[test]
 fn each_action_unit_moves_the_skin_as_facs_describes_where_the_layout_can() {
-    let model = muscle_face::default_model().unwrap();
-    let face = &model.face;
+    let face = muscle_face::default_face().unwrap();
+    let presets = presets(&face);
     let n = face.tissue.surface_count();
     let rest: Vec<[f32; 3]> = face.tissue.rest_positions_cm[..n].to_vec();
-    let map = AuMap::new(&face.layout);
     let mut solver = tissue::Solver::new(face.tissue.clone(), gpu::Backend::Cpu);
     let mut met = Vec::new();
     let mut unmet = Vec::new();
     for expectation in EXPECTATIONS {
-        let (_, muscles) = map.units.iter().find(|(unit, _)| unit.column == expectation.column).unwrap();
-        let mut vector = MuscleVector::neutral(&face.layout);
-        if muscles.is_empty() {
-            vector.jaw = 1.0;
-        }
-        for &m in muscles {
-            vector.contractions[m] = 1.0;
-        }
-        let drive = face.drive(&vector);
+        let preset = presets.get(expectation.preset).unwrap();
+        let drive = face.drive(&preset.muscles);
         let mut state = face.start_state(&drive);
         solver.settle(&mut state, &drive).unwrap();
         let moved: Vec<Vec3> = (0..n).map(|v| Vec3::from(state.positions_cm[v]) - Vec3::from(rest[v])).collect();
         let amount = along(&moved, expectation.vertices, expectation.direction, &rest);
         let line = format!(
             "{} {}: {amount:+.3} cm (at least {} wanted)",
-            expectation.column, expectation.what, expectation.min_cm
+            expectation.preset, expectation.what, expectation.min_cm
         );
         println!("{line}");
-        if amount >= expectation.min_cm { met.push(expectation.column) } else { unmet.push(line) }
+        if amount >= expectation.min_cm { met.push(expectation.preset) } else { unmet.push((expectation, line)) }
     }
     println!("met: {met:?}");
-    println!("not met: {unmet:#?}");
-    let failing: Vec<&String> = unmet.iter().filter(|line| !NOT_MADE.iter().any(|c| line.starts_with(c))).collect();
+    println!("not met: {:#?}", unmet.iter().map(|(_, line)| line).collect::<Vec<_>>());
+    let failing: Vec<&String> =
+        unmet.iter().filter(|(e, _)| !NOT_MADE.contains(&(e.preset, e.what))).map(|(_, line)| line).collect();
     assert!(failing.is_empty(), "these no longer move the skin as FACS describes: {failing:#?}");
+    for not_made in NOT_MADE {
+        assert!(
+            unmet.iter().any(|(e, _)| (e.preset, e.what) == not_made),
+            "{not_made:?} is made now: take it off NOT_MADE (and the README's table)"
+        );
+    }
 }

@@ -4,13 +4,13 @@
 //! ```text
 //! cargo run --release --bin render -- --preset happiness --output happiness.png
 //! cargo run --release --bin render -- --muscle zygomaticus_major_left=1 --jaw 0.3 --output smirk.png
-//! cargo run --release --bin render -- --contact-sheet docs     # docs/presets.png, docs/muscles.png
+//! cargo run --release --bin render -- --contact-sheet docs     # docs/presets.png, action-units.png, muscles.png
 //! cargo run --release --bin render -- --placement-chart docs   # docs/placement-chart.png + .txt
 //! ```
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use face::{Face, MuscleVector, Presets, Region};
+use face::{Face, MuscleVector, PresetGroup, Presets, Region};
 use muscle_face::output::{PngEffort, png_bytes, write_file};
 use render::{Camera, Marker, RenderedImage, Renderer, Scene};
 use std::path::{Path, PathBuf};
@@ -32,8 +32,9 @@ struct Args {
     /// Output PNG of a single render.
     #[arg(long, default_value = "face.png")]
     output: PathBuf,
-    /// Write presets.png (every preset) and muscles.png (every muscle alone at full
-    /// strength, and the jaw) into this folder.
+    /// Write presets.png (the expressions and mouth shapes), action-units.png (the FACS
+    /// action units' presets) and muscles.png (every muscle alone at full strength, and the
+    /// jaw) into this folder.
     #[arg(long, value_name = "FOLDER")]
     contact_sheet: Option<PathBuf>,
     /// Write placement-chart.png and placement-chart.txt (the feature points) into this folder.
@@ -138,9 +139,17 @@ const LABEL_PX: u32 = 22;
 fn contact_sheets(context: &mut Session, folder: &Path) -> Result<()> {
     std::fs::create_dir_all(folder).with_context(|| format!("cannot create {}", folder.display()))?;
     let layout = &context.face.layout;
-    let mut cells: Vec<(String, MuscleVector)> = vec![("neutral".into(), MuscleVector::neutral(layout))];
-    cells.extend(context.presets.presets.iter().map(|p| (p.name.clone(), p.muscles.clone())));
-    sheet(context, &cells, 7, 2, &folder.join("presets.png"))?;
+    let neutral: (String, MuscleVector) = ("neutral".into(), MuscleVector::neutral(layout));
+    let group = |group: PresetGroup| {
+        let presets = context.presets.group(group).map(|p| (p.name.clone(), p.muscles.clone()));
+        std::iter::once(neutral.clone()).chain(presets).collect::<Vec<_>>()
+    };
+    let (expressions, action_units) = (
+        [group(PresetGroup::Expression), group(PresetGroup::Speech).split_off(1)].concat(),
+        group(PresetGroup::ActionUnit),
+    );
+    sheet(context, &expressions, 7, 2, &folder.join("presets.png"))?;
+    sheet(context, &action_units, 8, 2, &folder.join("action-units.png"))?;
     let layout = &context.face.layout;
     let mut cells: Vec<(String, MuscleVector)> =
         (0..layout.len()).map(|i| (layout.muscles[i].name.clone(), MuscleVector::single(layout, i, 1.0))).collect();

@@ -13,7 +13,7 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use face::MuscleVector;
+use face::{MuscleVector, PresetGroup};
 use muscle_face::output::{SYNTH_SCHEMA, Staging};
 use muscle_face::synthetic::{
     self, Blur, Curve, Generator, HeadPose, Illumination, Keyframe, MarkerStyle, SequenceSpec,
@@ -38,7 +38,8 @@ struct Args {
     /// Weight of --mix (the first preset has weight 1).
     #[arg(long, default_value_t = 0.5)]
     mix_weight: f32,
-    /// Ramp to every preset and back in turn, --frames frames per preset.
+    /// Ramp to every expression and mouth shape and back in turn, --frames frames per preset
+    /// (the single action units are left out).
     #[arg(long)]
     all_presets: bool,
     /// Frames of the ramp (per preset with --all-presets).
@@ -93,7 +94,8 @@ fn main() -> Result<()> {
             .clone())
     };
     let (muscles, frame_count) = if args.all_presets {
-        let peaks: Vec<MuscleVector> = presets.presets.iter().map(|p| p.muscles.clone()).collect();
+        let peaks: Vec<MuscleVector> =
+            presets.presets.iter().filter(|p| p.group != PresetGroup::ActionUnit).map(|p| p.muscles.clone()).collect();
         (synthetic::ramp_tour(&neutral, &peaks, args.frames), synthetic::ramp_tour_frames(peaks.len(), args.frames))
     } else {
         let first = preset(&args.preset)?;

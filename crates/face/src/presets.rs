@@ -1,19 +1,21 @@
-//! Named muscle vectors: the six basic expressions and the mouth shapes of speech
-//! (`assets/presets.toml`), validated against a layout.
+//! Named muscle vectors: the six basic expressions, the mouth shapes of speech and the FACS
+//! action units (`assets/presets.toml`), validated against a layout.
 //!
-//! File format: tables `[expressions.NAME]` and `[speech.NAME]`, each a set of
+//! File format: tables `[expressions.NAME]`, `[speech.NAME]` and `[action_units.NAME]`, each a set of
 //! `muscle = contraction` lines and optionally `jaw = opening`, all in [0, 1]. A name without
 //! a side (`zygomaticus_major`) sets both `_left` and `_right`; muscles not named stay at 0.
 
 use crate::{MuscleLayout, MuscleVector};
 
-/// Which training set a preset belongs to.
+/// Which set a preset belongs to (training uses the expressions and the mouth shapes).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PresetGroup {
     /// One of the six basic expressions.
     Expression,
     /// A vowel or consonant mouth shape.
     Speech,
+    /// One FACS action unit made by its muscles alone (named `AU01`, `AU02`, …).
+    ActionUnit,
 }
 
 /// One preset.
@@ -27,7 +29,8 @@ pub struct Preset {
     pub muscles: MuscleVector,
 }
 
-/// All presets of a file, expressions first, each group in alphabetical order.
+/// All presets of a file, expressions first, then speech, then action units, each group in
+/// alphabetical order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Presets {
     /// The presets.
@@ -79,9 +82,10 @@ impl Presets {
             let group = match key.as_str() {
                 "expressions" => PresetGroup::Expression,
                 "speech" => PresetGroup::Speech,
+                "action_units" => PresetGroup::ActionUnit,
                 other => {
                     return Err(parse_error(format!(
-                        "unknown table [{other}] (expected [expressions.NAME] or [speech.NAME])"
+                        "unknown table [{other}] (expected [expressions.NAME], [speech.NAME] or [action_units.NAME])"
                     )));
                 }
             };
@@ -99,7 +103,7 @@ impl Presets {
                 });
             }
         }
-        presets.sort_by_key(|p| p.group == PresetGroup::Speech);
+        presets.sort_by_key(|p| p.group as u8);
         Ok(Self { presets })
     }
 

@@ -200,6 +200,10 @@ pub struct RingSpec {
     pub region: String,
     /// The ring's vertices, in order.
     pub vertices: Vec<u32>,
+    /// Ring vertices bound to the bone (the palpebral ligaments at the eye's corners): they
+    /// carry no force, so the ring becomes arcs between them, each pulled toward its chord.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub anchored_vertices: Vec<u32>,
     /// Reach of each ring vertex's force over the skin (cm).
     pub zone_radius_cm: f32,
     /// Total force at full contraction (N).

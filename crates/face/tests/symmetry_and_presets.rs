@@ -2,7 +2,7 @@
 
 mod common;
 use common::{face, moved, presets, settled};
-use face::{FeaturePoints, Region};
+use face::{FeaturePoints, PresetGroup, Region};
 use glam::Vec3;
 
 /// Left and right muscles apply mirror-image forces: the right muscle's force on the fascia
@@ -72,7 +72,13 @@ fn every_preset_settles_without_nan_and_keeps_the_fascia_outside_the_skull() {
     let tissue = &face.tissue;
     let s = settled();
     let n = tissue.surface_count();
-    assert_eq!(presets().presets.len(), 12, "6 expressions and 6 speech shapes");
+    let presets = presets();
+    let count = |group| presets.group(group).count();
+    assert_eq!(
+        [count(PresetGroup::Expression), count(PresetGroup::Speech), count(PresetGroup::ActionUnit)],
+        [6, 6, 22],
+        "6 expressions, 6 speech shapes and 22 action units"
+    );
     for (name, (vector, state)) in s.names.iter().zip(s.vectors.iter().zip(&s.states)) {
         if !name.starts_with("preset ") {
             continue;

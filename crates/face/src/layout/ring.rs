@@ -1,5 +1,8 @@
 //! The orbicularis oculi: rings of linear muscles between consecutive vertices around the
-//! eye, each ring vertex pulled toward both its neighbours over the skin around it.
+//! eye, each ring vertex pulled toward both its neighbours over the skin around it. Vertices
+//! anchored to the bone carry no force: a ring anchored at the eye's corners is two arcs (the
+//! lids), each drawn toward the line between its anchors, as the palpebral part closes the
+//! upper lid and raises the lower one.
 
 use super::context::Context;
 use super::{Muscle, MuscleKind, Side};
@@ -35,11 +38,31 @@ impl Context<'_> {
             "must be in (0, 3] cm",
         )?;
         self.force(e, spec.force_n)?;
+        for &a in &spec.anchored_vertices {
+            if !spec.vertices.contains(&a) {
+                return Err(self.error(
+                    e,
+                    LayoutProblem::Invalid(format!("anchored vertex {a} is not one of the ring's vertices")),
+                ));
+            }
+        }
+        let anchored: Vec<u32> = spec
+            .anchored_vertices
+            .iter()
+            .map(|&a| {
+                let a = self.vertex(e, "anchored_vertices", a)?;
+                Ok(if mirrored { self.mirror[a as usize] } else { a })
+            })
+            .collect::<Result<_, LayoutError>>()?;
         let k = vertices.len();
-        let per_segment_n = spec.force_n / k as f32;
+        let pulled = k - anchored.len();
+        if pulled == 0 {
+            return Err(self.error(e, LayoutProblem::Invalid("every ring vertex is anchored".to_string())));
+        }
+        let per_segment_n = spec.force_n / pulled as f32;
         let mut forces = Vec::new();
         let mut zone_vertices = Vec::new();
-        for i in 0..k {
+        for i in (0..k).filter(|&i| !anchored.contains(&vertices[i])) {
             let here = self.fascia(vertices[i]);
             let pull = (self.fascia(vertices[(i + 1) % k]) - here).normalize_or_zero()
                 + (self.fascia(vertices[(i + k - 1) % k]) - here).normalize_or_zero();

@@ -80,6 +80,15 @@ pub fn menu_ui(
                 }
                 ui.separator();
             }
+            ui.menu_button("Action units (FACS)", |ui| {
+                let group = PresetGroup::ActionUnit;
+                for (index, preset) in state.presets.iter().enumerate().filter(|(_, p)| p.group == group) {
+                    if ui.button(preset_label(&preset.name, group)).clicked() {
+                        commands.push(Command::ApplyPreset(index));
+                    }
+                }
+            });
+            ui.separator();
             if ui.button("Neutral").clicked() {
                 commands.push(Command::Reset);
             }
@@ -104,7 +113,8 @@ pub fn menu_ui(
     });
 }
 
-/// A preset's menu entry: the expression's name, or the mouth shape's with its group.
+/// A preset's menu entry: the expression's name, the mouth shape's with its group, or the
+/// action unit's.
 pub fn preset_label(name: &str, group: PresetGroup) -> String {
     match group {
         PresetGroup::Expression => {
@@ -112,6 +122,7 @@ pub fn preset_label(name: &str, group: PresetGroup) -> String {
             chars.next().map(|c| c.to_uppercase().chain(chars).collect()).unwrap_or_default()
         }
         PresetGroup::Speech => format!("Mouth shape \"{name}\""),
+        PresetGroup::ActionUnit => format!("Action unit {name}"),
     }
 }
 
