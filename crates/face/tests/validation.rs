@@ -191,3 +191,13 @@ fn a_preset_value_outside_0_1_is_an_error_naming_preset_and_muscle() {
     let message = error.to_string();
     assert!(message.contains("p.toml") && message.contains("preset a") && message.contains("jaw"), "{message}");
 }
+
+#[test]
+fn an_anchored_vertex_off_the_ring_is_an_error_naming_the_muscle() {
+    let text = read("assets/muscles.toml");
+    let edited = text.replace("anchored_vertices = [463, 359]", "anchored_vertices = [463, 1]");
+    assert_ne!(edited, text, "the palpebral ring's anchors are in the shipped layout");
+    let error = MuscleLayout::from_toml_str("test-muscles.toml", &edited, &face().tissue).expect_err("rejected");
+    let message = error.to_string();
+    assert!(message.contains("orbicularis_oculi_palpebral") && message.contains("anchored vertex 1"), "{message}");
+}
