@@ -7,6 +7,7 @@ use muscle_face::au_mesh::{AuMesh, VERTICES};
 use muscle_face::estimate::EstimateParams;
 use muscle_face::out_of_model::{EXPRESSIONS, OutOfModel, RAMP_FRAMES, head_only, mean_distance_px};
 use muscle_face::pipeline::{Estimation, Input, ReadOptions, Silent};
+use muscle_face::refine::RefineParams;
 use muscle_face::tracks::FramePoints;
 use std::sync::OnceLock;
 
@@ -55,8 +56,9 @@ fn the_placed_neutral_face_is_near_the_models_but_its_own() {
     assert!((0.1..1.0).contains(&test.shape_difference_cm), "{}", test.shape_difference_cm);
 }
 
-#[test]
-fn given_every_point_the_regenerated_happiness_beats_no_motion_and_head_only() {
+/// Happiness given every point, estimated with `params`: the regenerated face's mean error
+/// over the ramp, and no motion's and head only's (px).
+fn happiness_given_every_point(params: &EstimateParams) -> (f32, f32, f32) {
     let (model, test) = setup();
     let happiness = EXPRESSIONS.iter().find(|e| e.name == "happiness").unwrap();
     let truth = test.ramp(happiness).unwrap();
@@ -64,8 +66,7 @@ fn given_every_point_the_regenerated_happiness_beats_no_motion_and_head_only() {
     let frames = muscle_face::out_of_model::as_points(&truth, |_| true);
     let input = Input::Points { name: "happiness".into(), frames };
     let estimation =
-        Estimation::open(model.clone(), input, &ReadOptions::default(), &EstimateParams::default(), gpu::Backend::Cpu)
-            .unwrap();
+        Estimation::open(model.clone(), input, &ReadOptions::default(), params, gpu::Backend::Cpu).unwrap();
     let estimated = estimation.collect(&mut Silent).unwrap();
     assert_eq!(estimated.frames.len(), RAMP_FRAMES);
     let mean = |score: &dyn Fn(usize, &[Option<Vec2>]) -> f32| {
@@ -75,8 +76,26 @@ fn given_every_point_the_regenerated_happiness_beats_no_motion_and_head_only() {
     let regenerated = mean(&|k, r| mean_distance_px(r, &truth[k]).unwrap());
     let no_motion = mean(&|k, _| mean_distance_px(&truth[0], &truth[k]).unwrap());
     let head = mean(&|k, _| mean_distance_px(&head_only(&truth[0], &truth[k]), &truth[k]).unwrap());
+    (regenerated, no_motion, head)
+}
+
+#[test]
+fn given_every_point_the_regenerated_happiness_beats_no_motion_and_head_only() {
+    let (regenerated, no_motion, head) = happiness_given_every_point(&EstimateParams::default());
     println!("regenerated {regenerated:.2} px, no motion {no_motion:.2}, head only {head:.2}");
     assert!(regenerated < no_motion && regenerated < head, "{regenerated} against {no_motion} and {head}");
+}
+
+#[test]
+fn given_every_point_fitting_them_all_beats_fitting_the_feature_points_alone() {
+    let (dense, ..) = happiness_given_every_point(&EstimateParams::default());
+    let sparse_params = EstimateParams {
+        refinement: Some(RefineParams { other_points_weight: 0.0, ..RefineParams::default() }),
+        ..EstimateParams::default()
+    };
+    let (sparse, ..) = happiness_given_every_point(&sparse_params);
+    println!("every point fitted {dense:.2} px, the feature points alone {sparse:.2} px");
+    assert!(dense < 0.95 * sparse, "{dense} against {sparse}");
 }
 
 #[test]
@@ -109,4 +128,37 @@ fn given_only_the_feature_points_the_regenerated_neutral_face_takes_the_persons_
     let error = mean_distance_px(&neutral.frames[0].result.regenerated_px, &truth).unwrap();
     println!("the neutral face, all 468 points: {error:.2} px");
     assert!(error < 2.5, "{error}");
+}
+
+#[test]
+fn the_head_turn_is_rigid_still_at_the_neutral_frame_and_turns_the_nose_sideways() {
+    let (_, test) = setup();
+    let face = test.face_cm(&[]).unwrap();
+    let turn = muscle_face::out_of_model::HeadTurn::DEFAULT;
+    let at = |f: &[[f32; 3]], v: usize| glam::Vec3::from(f[v]);
+    let still = turn.apply(&face, 0.0);
+    assert!((0..face.len()).all(|v| at(&still, v).distance(at(&face, v)) < 1e-5), "still at the neutral frame");
+    let turned = turn.apply(&face, 0.25);
+    for (a, b) in [(1, 152), (33, 263), (10, 61)] {
+        let (before, after) = (at(&face, a).distance(at(&face, b)), at(&turned, a).distance(at(&turned, b)));
+        assert!((before - after).abs() < 1e-4, "rigid: {a}–{b} {before} {after}");
+    }
+    // A quarter into the ramp the yaw is at its largest (12°): the nose tip, about 13 cm in
+    // front of the pivot, swings 2.7 cm sideways, and the shift (1.5 cm × sin 45°) adds 1.1.
+    let swing = turned[1][0] - face[1][0];
+    assert!((3.0..4.2).contains(&swing.abs()), "{swing}");
+}
+
+#[test]
+fn the_motion_error_ratio_is_0_for_the_true_motion_1_for_none_and_blind_to_the_neutral_shape() {
+    use muscle_face::out_of_model::motion_error_ratio;
+    let truth: Vec<Vec<Option<Vec2>>> =
+        (0..5).map(|k| (0..4).map(|v| Some(Vec2::new(v as f32, k as f32 * 0.5 * v as f32))).collect()).collect();
+    assert_eq!(motion_error_ratio(&truth, &truth), Some(0.0));
+    let still: Vec<Vec<Option<Vec2>>> = vec![truth[0].clone(); truth.len()];
+    assert!((motion_error_ratio(&still, &truth).unwrap() - 1.0).abs() < 1e-6);
+    let shifted: Vec<Vec<Option<Vec2>>> =
+        truth.iter().map(|f| f.iter().map(|p| p.map(|p| p + Vec2::new(3.0, -2.0))).collect()).collect();
+    assert!(motion_error_ratio(&shifted, &truth).unwrap() < 1e-6);
+    assert_eq!(motion_error_ratio(&still, &still), None, "no motion to compare");
 }

@@ -19,6 +19,7 @@ use clap::Parser;
 use muscle_face::estimate::{EstimateParams, OneEuroParams};
 use muscle_face::pipeline::folder::{self, OutputOptions};
 use muscle_face::pipeline::{Estimation, Input, Progress, ReadOptions};
+use muscle_face::refine::RefineParams;
 use muscle_face::tracks;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -76,6 +77,10 @@ struct Args {
     /// against the measured points (faster, about twice the feature-point error).
     #[arg(long)]
     network_only: bool,
+    /// Refine against the feature points alone, not every point the input gives (with
+    /// MediaPipe's 468 landmarks the refinement fits all of them by default).
+    #[arg(long, conflicts_with = "network_only")]
+    feature_points_only: bool,
     /// Frames per second of the input (for the filter's time constants and the report).
     #[arg(long, default_value_t = 30.0, value_parser = parse_fps, allow_negative_numbers = true)]
     fps: f32,
@@ -215,7 +220,14 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         neutral_frame: args.neutral,
         fps: args.fps,
         smoothing: args.smooth.then(OneEuroParams::default),
-        refinement: if args.network_only { None } else { EstimateParams::default().refinement },
+        refinement: (!args.network_only).then(|| RefineParams {
+            other_points_weight: if args.feature_points_only {
+                0.0
+            } else {
+                RefineParams::default().other_points_weight
+            },
+            ..RefineParams::default()
+        }),
         ..EstimateParams::default()
     };
     let backend = gpu::Backend::resolve(request, |notice| eprintln!("notice: {notice}"))?;

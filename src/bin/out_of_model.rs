@@ -1,7 +1,7 @@
 //! `out_of_model`: the estimator on expressions its own model did not make (see
 //! `muscle_face::out_of_model`): the six basic emotions made by py-feat's map from action units
-//! to the mesh, ramped over 11 frames, fed as 2D points (all 468, or the 42 feature points
-//! only), and the regenerated face scored on all 468 points against the truth, beside the
+//! to the mesh, ramped over 11 frames, fed as 2D points (all 468, all 468 with the head
+//! turning, or the 42 feature points only), and the regenerated face scored on all 468 points against the truth, beside the
 //! *no motion* and *head only* baselines; then the same faces rendered with green markers on
 //! the feature points, as marker frames. Prints a table, then the action units
 //! (`muscle_face::aus`) the estimate implies at each expression's full frame, given every
@@ -14,13 +14,15 @@
 use anyhow::{Context, Result};
 use glam::Vec2;
 use muscle_face::estimate::EstimateParams;
-use muscle_face::out_of_model::{EXPRESSIONS, OutOfModel, head_only, mean_distance_px};
+use muscle_face::out_of_model::{EXPRESSIONS, HeadTurn, OutOfModel, head_only, mean_distance_px, motion_error_ratio};
 use muscle_face::pipeline::{Estimated, EstimatedFrame, Estimation, Input, ReadOptions, Silent};
 
 /// What the estimator is given.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Points {
-    All,
+enum Given {
+    AllPoints,
+    /// Every point, the head turning (`HeadTurn::DEFAULT`).
+    AllPointsTurning,
     FeaturePoints,
 }
 
@@ -56,21 +58,23 @@ fn main() -> Result<()> {
     );
     println!();
     println!(
-        "| expression | input | regenerated, mean px | no motion | head only | ratio to no motion / head only | regenerated at the neutral frame |"
+        "| expression | input | regenerated, mean px | no motion | head only | ratio to no motion / head only | regenerated at the neutral frame | motion error / true motion |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|");
     let au_map = muscle_face::aus::AuMap::new(&model.face.layout);
     let mut peaks = Vec::new();
-    for points in [Points::All, Points::FeaturePoints] {
-        let label = match points {
-            Points::All => "all 468 points",
-            Points::FeaturePoints => "42 feature points",
+    for given in [Given::AllPoints, Given::AllPointsTurning, Given::FeaturePoints] {
+        let label = match given {
+            Given::AllPoints => "all 468 points",
+            Given::AllPointsTurning => "all 468, head turning",
+            Given::FeaturePoints => "42 feature points",
         };
-        let (mut totals, mut neutral_total) = ([0.0f32; 3], 0.0f32);
+        let turn = (given == Given::AllPointsTurning).then_some(HeadTurn::DEFAULT);
+        let (mut totals, mut neutral_total, mut motion_total) = ([0.0f32; 3], 0.0f32, 0.0f32);
         for expression in EXPRESSIONS {
-            let truth = test.ramp(expression)?;
+            let truth = test.turning_ramp(expression, turn)?;
             let frames = muscle_face::out_of_model::as_points(&truth, |v| {
-                points == Points::All || feature_vertices.contains(&v)
+                given != Given::FeaturePoints || feature_vertices.contains(&v)
             });
             let input = Input::Points { name: format!("{} ({label})", expression.name), frames };
             let estimation =
@@ -79,7 +83,7 @@ fn main() -> Result<()> {
             if !missing.is_empty() {
                 anyhow::bail!("{}: frames not estimated: {missing:?}", expression.name);
             }
-            if points == Points::All
+            if given == Given::AllPoints
                 && let Some(last) = frames.last()
             {
                 peaks.push((expression, last.result.muscles.clone()));
@@ -88,11 +92,14 @@ fn main() -> Result<()> {
             let at_neutral =
                 mean_distance_px(&frames[0].result.regenerated_px, &truth[0]).context("no vertex in common")?;
             neutral_total += at_neutral / EXPRESSIONS.len() as f32;
+            let regenerated: Vec<Vec<Option<Vec2>>> = frames.iter().map(|f| f.result.regenerated_px.clone()).collect();
+            let motion = motion_error_ratio(&regenerated, &truth).context("no motion to compare")?;
+            motion_total += motion / EXPRESSIONS.len() as f32;
             for (total, mean) in totals.iter_mut().zip(means) {
                 *total += mean / EXPRESSIONS.len() as f32;
             }
             println!(
-                "| {} | {label} | {:.2} | {:.2} | {:.2} | {:.2} / {:.2} | {at_neutral:.2} |",
+                "| {} | {label} | {:.2} | {:.2} | {:.2} | {:.2} / {:.2} | {at_neutral:.2} | {motion:.2} |",
                 expression.name,
                 means[0],
                 means[1],
@@ -102,7 +109,7 @@ fn main() -> Result<()> {
             );
         }
         println!(
-            "| **mean** | {label} | **{:.2}** | {:.2} | {:.2} | **{:.2} / {:.2}** | {neutral_total:.2} |",
+            "| **mean** | {label} | **{:.2}** | {:.2} | {:.2} | **{:.2} / {:.2}** | {neutral_total:.2} | {motion_total:.2} |",
             totals[0],
             totals[1],
             totals[2],

@@ -120,6 +120,11 @@ impl EstimateParams {
                 "above 0",
             )?;
             check((0.0..=1.0).contains(&refinement.secant_retention), "refinement secant_retention", "from 0 to 1")?;
+            check(
+                refinement.other_points_weight.is_finite() && refinement.other_points_weight >= 0.0,
+                "refinement other_points_weight",
+                "0 or above",
+            )?;
         }
         Ok(())
     }
@@ -423,7 +428,15 @@ impl Sequence {
         let response = LinearResponse::measure(face, &mut solver)
             .map_err(|source| EstimateError::Solve { frame: neutral_frame, source })?;
         let refine_params = params.refinement.unwrap_or_default();
-        let refinement = Refinement::new(face, &response, camera, fit.model_to_image.matrix, &needed, refine_params);
+        let refinement = Refinement::new(
+            face,
+            &response,
+            camera,
+            fit.model_to_image.matrix,
+            &refined_vertices(&needed, &neutral_px, &model_neutral_px, &refine_params),
+            &needed,
+            refine_params,
+        );
         Ok(Self {
             smoother: params.smoothing.map(OneEuro::new),
             params: params.clone(),
@@ -612,7 +625,12 @@ impl Sequence {
         let displacement = |v: u32| measured(v).or_else(|| interpolated(v)).unwrap_or(Vec2::ZERO);
         let network = self.model.estimator.estimate(&self.model.face, &self.axes, displacement);
         let mut muscles = if self.params.refinement.is_some() {
-            let measured_px: Vec<Vec2> = self.refinement.vertices().iter().map(|&v| displacement(v)).collect();
+            let measured_px: Vec<Vec2> =
+                (self.refinement.vertices().iter().zip(&anchor.features_px))
+                    .map(|(&v, &settled)| {
+                        if self.neighbours.contains_key(&v) { displacement(v) } else { measured(v).unwrap_or(settled) }
+                    })
+                    .collect();
             self.refinement.refine(&network, &anchor.muscles, &anchor.features_px, &measured_px)
         } else {
             network
@@ -657,6 +675,25 @@ impl Sequence {
             solver_steps,
         }
     }
+}
+
+/// The vertices the refinement fits: the feature points `needed`, and unless
+/// [`RefineParams::other_points_weight`] is 0 every other vertex the neutral frame measures
+/// that the model camera sees.
+fn refined_vertices(
+    needed: &[u32],
+    neutral_px: &BTreeMap<u32, Vec2>,
+    model_neutral_px: &[Option<Vec2>],
+    params: &RefineParams,
+) -> Vec<u32> {
+    let mut vertices = needed.to_vec();
+    if params.other_points_weight > 0.0 {
+        let seen = |v: u32| model_neutral_px.get(v as usize).is_some_and(Option::is_some);
+        vertices.extend(neutral_px.keys().copied().filter(|&v| seen(v)));
+        vertices.sort_unstable();
+        vertices.dedup();
+    }
+    vertices
 }
 
 /// One frame's input to [`Sequence::frames`].

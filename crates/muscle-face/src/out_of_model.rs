@@ -6,7 +6,9 @@
 //! least-squares similarity without rotation (a uniform scale and a shift: both are frontal,
 //! y up), which keeps the person's own shape: it is not the model's, and the estimator has to
 //! cope with that as with a real person. Each expression ramps from neutral to full in
-//! [`RAMP_FRAMES`] frames and is projected through the model's camera, head still.
+//! [`RAMP_FRAMES`] frames and is projected through the model's camera, head still, or with the
+//! head turning ([`HeadTurn`]: yaw, pitch, roll and a sideways shift along the ramp, frontal at
+//! the neutral frame), seen in perspective.
 //!
 //! Two baselines give the numbers their scale: *no motion* (the neutral frame's points
 //! repeated) and *head only* (the neutral points moved by the best 2D affine map onto each
@@ -43,6 +45,46 @@ pub const EXPRESSIONS: &[AuExpression] = &[
     AuExpression { name: "anger", aus: &[("AU04", 1.0), ("AU05", 1.0), ("AU07", 1.0), ("AU23", 1.0), ("AU24", 1.0)] },
     AuExpression { name: "disgust", aus: &[("AU09", 1.0), ("AU10", 1.0), ("AU15", 1.0), ("AU17", 1.0)] },
 ];
+
+/// A head turning along a ramp: at ramp position t (0 neutral, 1 full) the head is turned by
+/// yaw `yaw_deg`·sin 2πt (about y), pitch `pitch_deg`·sin πt (about x) and roll
+/// `roll_deg`·sin 2πt (about z) about a pivot `pivot_depth_cm` behind the face's centre, and
+/// shifted sideways by `shift_cm`·sin πt: frontal and still at the neutral frame, every
+/// direction reached within the ramp.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeadTurn {
+    /// Largest yaw (degrees).
+    pub yaw_deg: f32,
+    /// Largest pitch (degrees).
+    pub pitch_deg: f32,
+    /// Largest roll (degrees).
+    pub roll_deg: f32,
+    /// Largest sideways shift (cm).
+    pub shift_cm: f32,
+    /// The pivot's depth behind the centre of the face's vertices (cm), about the neck's.
+    pub pivot_depth_cm: f32,
+}
+
+impl HeadTurn {
+    /// Yaw ±12°, pitch ±7°, roll ±5°, a 1.5 cm shift, about a pivot 8 cm behind the face.
+    pub const DEFAULT: Self = Self { yaw_deg: 12.0, pitch_deg: 7.0, roll_deg: 5.0, shift_cm: 1.5, pivot_depth_cm: 8.0 };
+
+    /// `face_cm` turned as at ramp position `t`.
+    pub fn apply(&self, face_cm: &[[f32; 3]], t: f32) -> Vec<[f32; 3]> {
+        use std::f32::consts::PI;
+        let centre = face_cm.iter().map(|p| Vec3::from(*p)).sum::<Vec3>() / face_cm.len().max(1) as f32;
+        let pivot = centre - Vec3::Z * self.pivot_depth_cm;
+        let (full, half) = ((2.0 * PI * t).sin(), (PI * t).sin());
+        let rotation = glam::Quat::from_euler(
+            glam::EulerRot::YXZ,
+            (self.yaw_deg * full).to_radians(),
+            (self.pitch_deg * half).to_radians(),
+            (self.roll_deg * full).to_radians(),
+        );
+        let shift = Vec3::X * self.shift_cm * half;
+        face_cm.iter().map(|p| (pivot + rotation * (Vec3::from(*p) - pivot) + shift).to_array()).collect()
+    }
+}
 
 /// Faces of the map placed in the model's space and camera.
 #[derive(Clone, Debug)]
@@ -96,11 +138,21 @@ impl OutOfModel {
 
     /// `expression` ramped from neutral to full over [`RAMP_FRAMES`] frames, in the image.
     pub fn ramp(&self, expression: &AuExpression) -> Result<Vec<Vec<Option<Vec2>>>> {
+        self.turning_ramp(expression, None)
+    }
+
+    /// [`OutOfModel::ramp`] with the head turning as `turn` says (still with `None`).
+    pub fn turning_ramp(&self, expression: &AuExpression, turn: Option<HeadTurn>) -> Result<Vec<Vec<Option<Vec2>>>> {
         (0..RAMP_FRAMES)
             .map(|k| {
                 let t = k as f32 / (RAMP_FRAMES - 1) as f32;
                 let aus: Vec<(&str, f32)> = expression.aus.iter().map(|&(au, full)| (au, t * full)).collect();
-                self.face_px(&aus)
+                let face_cm = self.face_cm(&aus)?;
+                let face_cm = match turn {
+                    Some(turn) => turn.apply(&face_cm, t),
+                    None => face_cm,
+                };
+                Ok(face_cm.iter().map(|p| self.camera.project(*p).map(Vec2::from)).collect())
             })
             .collect()
     }
@@ -110,6 +162,27 @@ impl OutOfModel {
 pub fn mean_distance_px(a: &[Option<Vec2>], b: &[Option<Vec2>]) -> Option<f32> {
     let distances: Vec<f32> = a.iter().zip(b).filter_map(|(p, q)| Some(p.as_ref()?.distance((*q)?))).collect();
     (!distances.is_empty()).then(|| distances.iter().sum::<f32>() / distances.len() as f32)
+}
+
+/// How far the regenerated motion is from the true motion, against the true motion's size:
+/// over the frames after the first and the vertices both have, the mean distance between
+/// each frame's motion from its own first frame (`regenerated[k] − regenerated[0]`) and the
+/// truth's (`truth[k] − truth[0]`), divided by the mean length of the truth's. 0 is the true
+/// motion, 1 as far off as no motion at all; a wrong neutral shape does not count, since each
+/// side is measured from its own first frame. `None` without motion or common vertices.
+pub fn motion_error_ratio(regenerated: &[Vec<Option<Vec2>>], truth: &[Vec<Option<Vec2>>]) -> Option<f32> {
+    let (first_r, first_t) = (regenerated.first()?, truth.first()?);
+    let (mut error, mut size) = (0.0f64, 0.0f64);
+    for (r, t) in regenerated.iter().zip(truth).skip(1) {
+        for (((r, t), r0), t0) in r.iter().zip(t).zip(first_r).zip(first_t) {
+            if let (Some(r), Some(t), Some(r0), Some(t0)) = (r, t, r0, t0) {
+                let (moved, truly) = (*r - *r0, *t - *t0);
+                error += f64::from(moved.distance(truly));
+                size += f64::from(truly.length());
+            }
+        }
+    }
+    (size > 0.0).then(|| (error / size) as f32)
 }
 
 /// The *head only* baseline of a frame: `neutral` moved by the least-squares 2D affine map

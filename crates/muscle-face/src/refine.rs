@@ -39,11 +39,16 @@ pub struct RefineParams {
     /// hundred or so settles and cannot drift over a long sequence (on a 2,000-frame track,
     /// with no forgetting the error crept up by 0.1 px; with it, it stays level).
     pub secant_retention: f32,
+    /// The weight of each point the neutral frame measures beyond the feature points the
+    /// networks read (MediaPipe's 468, OpenFace's 68), relative to a feature point's; 0 fits
+    /// the feature points alone. A point a later frame misses keeps its prediction from the
+    /// last settled state, so it pulls toward no change.
+    pub other_points_weight: f32,
 }
 
 impl Default for RefineParams {
     fn default() -> Self {
-        Self { prior_weight: 0.05, sweeps: 40, min_secant_step: 0.02, secant_retention: 0.99 }
+        Self { prior_weight: 0.05, sweeps: 40, min_secant_step: 0.02, secant_retention: 0.99, other_points_weight: 1.0 }
     }
 }
 
@@ -112,8 +117,10 @@ pub fn gram(jacobian_px: &[Vec<Vec2>], columns: &[usize]) -> Vec<f32> {
 /// The projected response of the feature points and the normal matrix of the refinement.
 #[derive(Clone, Debug)]
 pub struct Refinement {
-    /// The feature vertices, in order.
+    /// The fitted vertices, in order.
     vertices: Vec<u32>,
+    /// Each fitted vertex's weight in the fit.
+    weights: Vec<f32>,
     /// Per feature vertex, per variable (muscles in layout order, then the jaw), its
     /// neutral-image displacement per unit of contraction (px).
     jacobian_px: Vec<Vec<Vec2>>,
@@ -135,19 +142,31 @@ impl Refinement {
         camera: &Camera,
         model_to_image: Mat2,
         vertices: &[u32],
+        feature_vertices: &[u32],
         params: RefineParams,
     ) -> Self {
-        Self::with_jacobian(vertices, jacobian_px(face, response, camera, model_to_image, vertices), params)
+        let weights: Vec<f32> = vertices
+            .iter()
+            .map(|v| if feature_vertices.contains(v) { 1.0 } else { params.other_points_weight })
+            .collect();
+        Self::with_jacobian(vertices, weights, jacobian_px(face, response, camera, model_to_image, vertices), params)
     }
 
-    /// The refinement of a given J (per vertex, per variable, px per unit of contraction).
-    fn with_jacobian(vertices: &[u32], jacobian_px: Vec<Vec<Vec2>>, params: RefineParams) -> Self {
+    /// The refinement of a given J (per vertex, per variable, px per unit of contraction),
+    /// each vertex weighted by `weights`.
+    fn with_jacobian(vertices: &[u32], weights: Vec<f32>, jacobian_px: Vec<Vec<Vec2>>, params: RefineParams) -> Self {
         let variables = jacobian_px.first().map_or(0, Vec::len);
-        // The mean diagonal of JᵀJ: the mean over variables of the squared column lengths.
-        let mean_diagonal =
-            jacobian_px.iter().flatten().map(|j| j.length_squared()).sum::<f32>() / variables.max(1) as f32;
+        // The mean diagonal of JᵀWJ: the mean over variables of the weighted squared column
+        // lengths.
+        let mean_diagonal = jacobian_px
+            .iter()
+            .zip(&weights)
+            .map(|(row, w)| w * row.iter().map(|j| j.length_squared()).sum::<f32>())
+            .sum::<f32>()
+            / variables.max(1) as f32;
         let mut refinement = Self {
             vertices: vertices.to_vec(),
+            weights,
             measured_jacobian_px: jacobian_px.clone(),
             jacobian_px,
             normal: Vec::new(),
@@ -158,10 +177,17 @@ impl Refinement {
         refinement
     }
 
-    /// JᵀJ + λI from the current J.
+    /// JᵀWJ + λI from the current J.
     fn form_normal(&mut self) {
         let variables = self.jacobian_px.first().map_or(0, Vec::len);
-        let mut normal = gram(&self.jacobian_px, &(0..variables).collect::<Vec<_>>());
+        let mut normal = vec![0.0f32; variables * variables];
+        for (row, &w) in self.jacobian_px.iter().zip(&self.weights) {
+            for i in 0..variables {
+                for j in 0..variables {
+                    normal[i * variables + j] += w * row[i].dot(row[j]);
+                }
+            }
+        }
         for i in 0..variables {
             normal[i * variables + i] += self.lambda;
         }
@@ -222,8 +248,8 @@ impl Refinement {
         let (a, prior) = (pack(anchor), pack(estimate));
         // g = Jᵀ (d − d₀ + J a) + λ m_net.
         let mut g: Vec<f32> = prior.iter().map(|p| self.lambda * p).collect();
-        for ((row, &d), &d0) in self.jacobian_px.iter().zip(measured_px).zip(anchor_px) {
-            let target = d - d0 + row_times(row, &a);
+        for (((row, &d), &d0), &w) in self.jacobian_px.iter().zip(measured_px).zip(anchor_px).zip(&self.weights) {
+            let target = w * (d - d0 + row_times(row, &a));
             for (gi, j) in g.iter_mut().zip(row) {
                 *gi += j.dot(target);
             }
@@ -253,7 +279,7 @@ mod tests {
             (seed >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
         };
         let jacobian = (0..12).map(|_| (0..5).map(|_| Vec2::new(next(), next()) * 6.0).collect()).collect();
-        Refinement::with_jacobian(&(0..12).collect::<Vec<u32>>(), jacobian, RefineParams::default())
+        Refinement::with_jacobian(&(0..12).collect::<Vec<u32>>(), vec![1.0; 12], jacobian, RefineParams::default())
     }
 
     fn vector(values: [f32; 5]) -> MuscleVector {
