@@ -110,7 +110,10 @@ fn there_is_a_preset_for_each_main_action_unit() {
     assert_eq!(names, wanted);
     for name in &wanted {
         assert!(EXPECTATIONS.iter().any(|e| e.preset == name), "{name} has no check");
+        assert!(muscle_face::aus::facs_name(name).is_some(), "{name} has no FACS name");
     }
+    assert_eq!(muscle_face::aus::facs_name("AU06_r"), Some("cheek raiser"));
+    assert_eq!(muscle_face::aus::facs_name("AU43"), Some("eyes closed"));
 }
 
 #[test]

@@ -49,6 +49,29 @@ pub const ACTION_UNITS: [ActionUnit; 16] = [
     ActionUnit { column: "AU26_r", name: "jaw drop", muscles: &[] },
 ];
 
+/// The main action units OpenFace has no intensity column for, with their FACS names (their
+/// presets are in `assets/presets.toml`).
+pub const OTHER_ACTION_UNITS: [(&str, &str); 6] = [
+    ("AU16", "lower lip depressor"),
+    ("AU18", "lip pucker"),
+    ("AU22", "lip funneler"),
+    ("AU24", "lip presser"),
+    ("AU27", "mouth stretch"),
+    ("AU43", "eyes closed"),
+];
+
+/// The FACS name of action unit `au` (`AU06`, or OpenFace's `AU06_r`), if it is one of
+/// [`ACTION_UNITS`] or [`OTHER_ACTION_UNITS`].
+pub fn facs_name(au: &str) -> Option<&'static str> {
+    let au = au.trim_end_matches("_r");
+    ACTION_UNITS
+        .iter()
+        .map(|unit| (unit.column.trim_end_matches("_r"), unit.name))
+        .chain(OTHER_ACTION_UNITS)
+        .find(|(code, _)| *code == au)
+        .map(|(_, name)| name)
+}
+
 /// The action units a layout can make: each with its muscles' indices.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AuMap {

@@ -114,7 +114,7 @@ pub fn menu_ui(
 }
 
 /// A preset's menu entry: the expression's name, the mouth shape's with its group, or the
-/// action unit's.
+/// action unit's code with its FACS name.
 pub fn preset_label(name: &str, group: PresetGroup) -> String {
     match group {
         PresetGroup::Expression => {
@@ -122,7 +122,10 @@ pub fn preset_label(name: &str, group: PresetGroup) -> String {
             chars.next().map(|c| c.to_uppercase().chain(chars).collect()).unwrap_or_default()
         }
         PresetGroup::Speech => format!("Mouth shape \"{name}\""),
-        PresetGroup::ActionUnit => format!("Action unit {name}"),
+        PresetGroup::ActionUnit => match muscle_face::aus::facs_name(name) {
+            Some(facs) => format!("{name} {facs}"),
+            None => name.to_string(),
+        },
     }
 }
 
