@@ -626,7 +626,10 @@ impl Sequence {
         let network = self.model.estimator.estimate(&self.model.face, &self.axes, displacement);
         let mut muscles = if self.params.refinement.is_some() {
             let measured_px: Vec<Vec2> =
-                (self.refinement.vertices().iter().zip(&anchor.features_px))
+                self.refinement
+                    .vertices()
+                    .iter()
+                    .zip(&anchor.features_px)
                     .map(|(&v, &settled)| {
                         if self.neighbours.contains_key(&v) { displacement(v) } else { measured(v).unwrap_or(settled) }
                     })

@@ -133,7 +133,12 @@ impl OutOfModel {
 
     /// The face of `aus` in the camera's image (px), `None` where behind it.
     pub fn face_px(&self, aus: &[(&str, f32)]) -> Result<Vec<Option<Vec2>>> {
-        Ok(self.face_cm(aus)?.iter().map(|p| self.camera.project(*p).map(Vec2::from)).collect())
+        Ok(self.project(&self.face_cm(aus)?))
+    }
+
+    /// `face_cm` in the camera's image (px), `None` where behind it.
+    fn project(&self, face_cm: &[[f32; 3]]) -> Vec<Option<Vec2>> {
+        face_cm.iter().map(|p| self.camera.project(*p).map(Vec2::from)).collect()
     }
 
     /// `expression` ramped from neutral to full over [`RAMP_FRAMES`] frames, in the image.
@@ -152,7 +157,7 @@ impl OutOfModel {
                     Some(turn) => turn.apply(&face_cm, t),
                     None => face_cm,
                 };
-                Ok(face_cm.iter().map(|p| self.camera.project(*p).map(Vec2::from)).collect())
+                Ok(self.project(&face_cm))
             })
             .collect()
     }

@@ -137,7 +137,7 @@ pub fn output_metric(network: &RegionNetwork, jacobian_px: &[Vec<Vec2>], ridge: 
     let jaw = jacobian_px.first().map_or(0, |row| row.len().saturating_sub(1));
     let columns: Vec<usize> = network.muscles.iter().copied().chain(network.outputs_jaw.then_some(jaw)).collect();
     let m = columns.len();
-    let mut metric = crate::refine::gram(jacobian_px, &columns);
+    let mut metric = crate::refine::gram(jacobian_px, &columns, None);
     let mean_diagonal = (0..m).map(|a| metric[a * m + a]).sum::<f32>() / m.max(1) as f32;
     for a in 0..m {
         metric[a * m + a] += ridge * mean_diagonal;

@@ -99,15 +99,17 @@ pub fn jacobian_px(
         .collect()
 }
 
-/// JᵀJ of the variables `columns` of J ([`jacobian_px`]), row-major `columns × columns`
-/// (px² per unit of contraction squared).
-pub fn gram(jacobian_px: &[Vec<Vec2>], columns: &[usize]) -> Vec<f32> {
+/// JᵀWJ of the variables `columns` of J ([`jacobian_px`]), row-major `columns × columns`
+/// (px² per unit of contraction squared), each row of J weighted by `row_weights` (all 1
+/// without).
+pub fn gram(jacobian_px: &[Vec<Vec2>], columns: &[usize], row_weights: Option<&[f32]>) -> Vec<f32> {
     let m = columns.len();
     let mut product = vec![0.0f32; m * m];
-    for row in jacobian_px {
+    for (r, row) in jacobian_px.iter().enumerate() {
+        let w = row_weights.map_or(1.0, |weights| weights[r]);
         for (a, &i) in columns.iter().enumerate() {
             for (b, &j) in columns.iter().enumerate() {
-                product[a * m + b] += row[i].dot(row[j]);
+                product[a * m + b] += w * row[i].dot(row[j]);
             }
         }
     }
@@ -180,14 +182,7 @@ impl Refinement {
     /// JᵀWJ + λI from the current J.
     fn form_normal(&mut self) {
         let variables = self.jacobian_px.first().map_or(0, Vec::len);
-        let mut normal = vec![0.0f32; variables * variables];
-        for (row, &w) in self.jacobian_px.iter().zip(&self.weights) {
-            for i in 0..variables {
-                for j in 0..variables {
-                    normal[i * variables + j] += w * row[i].dot(row[j]);
-                }
-            }
-        }
+        let mut normal = gram(&self.jacobian_px, &(0..variables).collect::<Vec<_>>(), Some(&self.weights));
         for i in 0..variables {
             normal[i * variables + i] += self.lambda;
         }

@@ -38,20 +38,16 @@ impl Context<'_> {
             "must be in (0, 3] cm",
         )?;
         self.force(e, spec.force_n)?;
-        for &a in &spec.anchored_vertices {
-            if !spec.vertices.contains(&a) {
-                return Err(self.error(
-                    e,
-                    LayoutProblem::Invalid(format!("anchored vertex {a} is not one of the ring's vertices")),
-                ));
-            }
-        }
+        // Anchors are ring vertices, so they are known vertices and mirror like them.
         let anchored: Vec<u32> = spec
             .anchored_vertices
             .iter()
-            .map(|&a| {
-                let a = self.vertex(e, "anchored_vertices", a)?;
-                Ok(if mirrored { self.mirror[a as usize] } else { a })
+            .map(|&a| match spec.vertices.iter().position(|&v| v == a) {
+                Some(i) => Ok(vertices[i]),
+                None => Err(self.error(
+                    e,
+                    LayoutProblem::Invalid(format!("anchored vertex {a} is not one of the ring's vertices")),
+                )),
             })
             .collect::<Result<_, LayoutError>>()?;
         let k = vertices.len();
