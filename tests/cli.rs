@@ -427,12 +427,36 @@ fn numeric_options_out_of_their_range_are_refused() {
         ("--image-size", "640x-1"),
         ("--min-confidence", "1.5"),
         ("--max-gap", "-1"),
+        ("--focal-px", "0"),
+        ("--focal-px", "-600"),
     ] {
         let (ok, code, stderr) = estimate_in(&dir, &["--tracks", "t.csv", "--out", "out", "--smooth", option, value]);
         assert!(!ok && code == Some(2), "{option} {value}: {stderr}");
         assert!(stderr.contains(option), "{option} {value}: {stderr}");
         assert!(!dir.join("out").exists());
     }
+}
+
+#[test]
+fn a_focal_length_needs_the_principal_point_and_is_reported() {
+    let dir = scratch("focal");
+    std::fs::write(dir.join("t.csv"), real_track(3, |_, l| Some(l.into()))).unwrap();
+    let (ok, code, stderr) = estimate_in(&dir, &["--tracks", "t.csv", "--out", "out", "--focal-px", "600"]);
+    assert!(!ok && code == Some(1), "{stderr}");
+    assert!(
+        stderr.contains("t.csv") && stderr.contains("--image-size") && stderr.contains("--principal-px"),
+        "{stderr}"
+    );
+    assert!(!dir.join("out").exists());
+    let (ok, code, stderr) = estimate_in(&dir, &["--tracks", "t.csv", "--out", "out", "--principal-px", "320,180"]);
+    assert!(!ok && code == Some(2) && stderr.contains("--focal-px"), "{stderr}");
+    let (ok, _, stderr) =
+        estimate_in(&dir, &["--tracks", "t.csv", "--out", "out", "--focal-px", "600", "--image-size", "640x360"]);
+    assert!(ok, "{stderr}");
+    let pose = &report(&dir.join("out"))["head_pose"];
+    assert_eq!(pose["kind"], "rigid, perspective");
+    assert_eq!(pose["focal_px"], 600.0);
+    assert_eq!(pose["principal_px"], serde_json::json!([320.0, 180.0]));
 }
 
 #[test]

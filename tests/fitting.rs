@@ -93,7 +93,7 @@ fn a_turned_head_shows_no_expression_once_its_motion_is_removed() {
     let pick = |image: &[Vec2]| -> Vec<Vec2> { stable.iter().map(|&v| image[v]).collect() };
     let neutral_pose = AffineCamera::fit(&stable_cm, &pick(&neutral), None).unwrap();
     let frame_pose = AffineCamera::fit(&stable_cm, &pick(&frame), Some((&neutral_pose, POSE_PRIOR_WEIGHT))).unwrap();
-    let motion = HeadMotion::new(neutral_pose, frame_pose);
+    let motion = HeadMotion::affine(neutral_pose, frame_pose);
     let worst_px = (0..face.len())
         .map(|v| motion.neutral_image_point(face[v], neutral[v], frame[v]).distance(neutral[v]))
         .fold(0.0f32, f32::max);
@@ -124,7 +124,7 @@ fn an_expression_seen_in_a_turned_head_is_carried_into_the_neutral_view() {
         Some((&neutral_pose, POSE_PRIOR_WEIGHT)),
     )
     .unwrap();
-    let motion = HeadMotion::new(neutral_pose, frame_pose);
+    let motion = HeadMotion::affine(neutral_pose, frame_pose);
     let corner = face[291];
     let smile_cm = Vec3::new(0.3, 0.4, 0.0);
     let seen = camera.apply(turn * (corner + smile_cm));
@@ -190,4 +190,103 @@ fn a_thin_plate_spline_takes_its_values_at_its_sites_and_keeps_an_affine_field_a
     let smoothed = thin_plate(&sites, &bump, &[sites[3]], 1e5).unwrap();
     assert!(smoothed[0].x < 3.9 && smoothed[0].x > 0.0, "{}", smoothed[0]);
     assert!(thin_plate(&sites[..2], &bump[..2], &queries, 0.0).is_none(), "two sites do not make a plane");
+}
+
+/// The default camera's pinhole: 600 px focal length, image centre (320, 240).
+fn pinhole() -> muscle_face::fitting::Pinhole {
+    muscle_face::fitting::Pinhole { focal_px: 600.0, principal_px: Vec2::new(320.0, 240.0) }
+}
+
+/// The default camera's view of the face as a rigid pose: turned to face it, 40 cm away.
+fn front_pose() -> muscle_face::fitting::RigidPose {
+    let camera = muscle_face::default_model().unwrap().camera;
+    muscle_face::fitting::RigidPose {
+        rotation: camera.pose.rotation(),
+        translation_cm: Vec3::from(camera.pose.translation_cm),
+    }
+}
+
+/// Through a known pinhole, the rigid fit on the stable vertices alone recovers a head
+/// turned by 12° yaw, 7° pitch and 5° roll and moved by 2 cm, from the frontal pose: every
+/// vertex of the face lands within 0.01 px of where the true pose puts it.
+#[test]
+fn a_rigid_pose_fit_recovers_a_turned_head_through_a_pinhole() {
+    use muscle_face::fitting::RigidPose;
+    let face = face_cm();
+    let front = front_pose();
+    let turn = glam::Quat::from_euler(glam::EulerRot::YXZ, 12f32.to_radians(), 7f32.to_radians(), 5f32.to_radians());
+    let truth = RigidPose {
+        rotation: Mat3::from_quat(turn) * front.rotation,
+        translation_cm: front.translation_cm + Vec3::new(1.5, -1.0, 1.0),
+    };
+    let from: Vec<Vec3> = STABLE_VERTICES.iter().map(|&v| face[v as usize]).collect();
+    let to: Vec<Vec2> = from.iter().map(|&x| truth.apply(&pinhole(), x).unwrap()).collect();
+    let fit = RigidPose::fit(&pinhole(), &from, &to, &front, None).unwrap();
+    let worst_px = face
+        .iter()
+        .map(|&x| fit.apply(&pinhole(), x).unwrap().distance(truth.apply(&pinhole(), x).unwrap()))
+        .fold(0.0f32, f32::max);
+    assert!(worst_px < 0.01, "off by up to {worst_px:.4} px");
+}
+
+/// Through the pinhole, a head turned by 12° yaw, 7° pitch and 5° roll and moved shows no
+/// expression once its rigid motion is removed, at every vertex (within 0.05 px), and the
+/// neutral face put back into the frame lands on it; the pull toward the neutral pose costs
+/// under 0.5 px at this turn (0.37 measured); an affine camera fitted to the same stable
+/// points leaves more than a pixel of false motion somewhere.
+#[test]
+fn through_a_pinhole_a_turned_head_shows_no_expression_once_its_rigid_motion_is_removed() {
+    use muscle_face::fitting::RigidPose;
+    let (face, pinhole, front) = (face_cm(), pinhole(), front_pose());
+    let turn = glam::Quat::from_euler(glam::EulerRot::YXZ, 12f32.to_radians(), 7f32.to_radians(), 5f32.to_radians());
+    let turned = RigidPose {
+        rotation: Mat3::from_quat(turn) * front.rotation,
+        translation_cm: front.translation_cm + Vec3::new(1.5, 0.0, 0.0),
+    };
+    let neutral: Vec<Vec2> = face.iter().map(|&x| front.apply(&pinhole, x).unwrap()).collect();
+    let frame: Vec<Vec2> = face.iter().map(|&x| turned.apply(&pinhole, x).unwrap()).collect();
+    let stable_cm: Vec<Vec3> = STABLE_VERTICES.iter().map(|&v| face[v as usize]).collect();
+    let pick = |image: &[Vec2]| -> Vec<Vec2> { STABLE_VERTICES.iter().map(|&v| image[v as usize]).collect() };
+    let worst = |f: &dyn Fn(usize) -> f32| (0..face.len()).map(f).fold(0.0f32, f32::max);
+    let false_motion_px = |prior: Option<(&RigidPose, f64)>| {
+        let fitted = RigidPose::fit(&pinhole, &stable_cm, &pick(&frame), &front, prior).unwrap();
+        let motion = HeadMotion::Perspective { pinhole, neutral: front, frame: fitted };
+        let false_px = worst(&|v| motion.neutral_image_point(face[v], neutral[v], frame[v]).distance(neutral[v]));
+        let back_px = worst(&|v| motion.frame_image_point(face[v], neutral[v]).distance(frame[v]));
+        (false_px, back_px)
+    };
+    let (false_px, back_px) = false_motion_px(None);
+    println!("rigid: false motion {false_px:.3} px, put back {back_px:.3} px");
+    assert!(false_px < 0.05 && back_px < 0.05, "{false_px} {back_px}");
+    let (pulled_px, _) = false_motion_px(Some((&front, POSE_PRIOR_WEIGHT)));
+    println!("rigid, pulled toward the neutral pose: false motion {pulled_px:.3} px");
+    assert!(pulled_px < 0.5, "{pulled_px}");
+
+    let neutral_camera = AffineCamera::fit(&stable_cm, &pick(&neutral), None).unwrap();
+    let frame_camera =
+        AffineCamera::fit(&stable_cm, &pick(&frame), Some((&neutral_camera, POSE_PRIOR_WEIGHT))).unwrap();
+    let affine = HeadMotion::affine(neutral_camera, frame_camera);
+    let affine_px = worst(&|v| affine.neutral_image_point(face[v], neutral[v], frame[v]).distance(neutral[v]));
+    println!("affine: false motion {affine_px:.2} px");
+    assert!(affine_px > 1.0, "{affine_px}");
+}
+
+/// A person whose face is not the model's: the rigid motion is removed from the person's own
+/// neutral points (each on its pixel's ray at the model's depth), so an expression seen in a
+/// turned head comes back as the displacement the neutral view shows, within 5 %.
+#[test]
+fn through_a_pinhole_an_expression_seen_in_a_turned_head_is_carried_into_the_neutral_view() {
+    use muscle_face::fitting::RigidPose;
+    let (face, pinhole, front) = (face_cm(), pinhole(), front_pose());
+    let turned =
+        RigidPose { rotation: Mat3::from_rotation_y(0.2) * front.rotation, translation_cm: front.translation_cm };
+    let motion = HeadMotion::Perspective { pinhole, neutral: front, frame: turned };
+    let corner = face[291];
+    let person = corner + Vec3::new(0.3, -0.2, 0.0);
+    let smile_cm = Vec3::new(0.3, 0.4, 0.0);
+    let seen = turned.apply(&pinhole, person + smile_cm).unwrap();
+    let neutral = front.apply(&pinhole, person).unwrap();
+    let recovered = motion.neutral_image_point(corner, neutral, seen) - neutral;
+    let expected = front.apply(&pinhole, person + smile_cm).unwrap() - neutral;
+    assert!(recovered.distance(expected) < 0.05 * expected.length(), "{recovered} vs {expected}");
 }

@@ -5,7 +5,7 @@
 use glam::Vec2;
 use muscle_face::au_mesh::{AuMesh, VERTICES};
 use muscle_face::estimate::EstimateParams;
-use muscle_face::out_of_model::{EXPRESSIONS, OutOfModel, RAMP_FRAMES, head_only, mean_distance_px};
+use muscle_face::out_of_model::{EXPRESSIONS, HeadTurn, OutOfModel, RAMP_FRAMES, head_only, mean_distance_px};
 use muscle_face::pipeline::{Estimation, Input, ReadOptions, Silent};
 use muscle_face::refine::RefineParams;
 use muscle_face::tracks::FramePoints;
@@ -59,9 +59,14 @@ fn the_placed_neutral_face_is_near_the_models_but_its_own() {
 /// Happiness given every point, estimated with `params`: the regenerated face's mean error
 /// over the ramp, and no motion's and head only's (px).
 fn happiness_given_every_point(params: &EstimateParams) -> (f32, f32, f32) {
+    happiness_given_every_point_turning(params, None)
+}
+
+/// [`happiness_given_every_point`], the head turning by `turn`.
+fn happiness_given_every_point_turning(params: &EstimateParams, turn: Option<HeadTurn>) -> (f32, f32, f32) {
     let (model, test) = setup();
     let happiness = EXPRESSIONS.iter().find(|e| e.name == "happiness").unwrap();
-    let truth = test.ramp(happiness).unwrap();
+    let truth = test.turning_ramp(happiness, turn).unwrap();
     assert_eq!(truth.len(), RAMP_FRAMES);
     let frames = muscle_face::out_of_model::as_points(&truth, |_| true);
     let input = Input::Points { name: "happiness".into(), frames };
@@ -96,6 +101,22 @@ fn given_every_point_fitting_them_all_beats_fitting_the_feature_points_alone() {
     let (sparse, ..) = happiness_given_every_point(&sparse_params);
     println!("every point fitted {dense:.2} px, the feature points alone {sparse:.2} px");
     assert!(dense < 0.95 * sparse, "{dense} against {sparse}");
+}
+
+#[test]
+fn with_the_focal_length_given_a_turning_heads_smile_is_regenerated_nearer_the_truth() {
+    // The rigid pose in perspective against the affine camera: measured 1.50 against 2.34 px.
+    let (model, _) = setup();
+    let turn = Some(HeadTurn::DEFAULT);
+    let (affine, no_motion, _) = happiness_given_every_point_turning(&EstimateParams::default(), turn);
+    let focal = EstimateParams {
+        focal_px: Some(model.camera.intrinsics.focal_px[0]),
+        principal_px: Some(model.camera.intrinsics.principal_px),
+        ..EstimateParams::default()
+    };
+    let (rigid, ..) = happiness_given_every_point_turning(&focal, turn);
+    println!("head turning: rigid pose {rigid:.2} px, affine {affine:.2} px, no motion {no_motion:.2} px");
+    assert!(rigid < 0.8 * affine, "{rigid} against {affine}");
 }
 
 #[test]

@@ -87,6 +87,15 @@ struct Args {
     /// Image size WIDTHxHEIGHT of the tracks' source video: points outside it are errors.
     #[arg(long, value_parser = parse_size)]
     image_size: Option<[u32; 2]>,
+    /// The camera's focal length in pixels: the head pose becomes a rigid 3D rotation and
+    /// translation seen in perspective, so a turning head is not taken for expression (without
+    /// it, an affine camera). E.g. the image width ÷ (2 tan(horizontal field of view ÷ 2)).
+    #[arg(long, value_parser = parse_focal, allow_negative_numbers = true)]
+    focal_px: Option<f32>,
+    /// The camera's principal point X,Y in pixels (with --focal-px; default: the image's
+    /// centre, known from the frames or --image-size).
+    #[arg(long, value_parser = parse_point, requires = "focal_px")]
+    principal_px: Option<[f32; 2]>,
     /// Solver backend: auto, cpu or gpu (overrides MUSCLE_FACE_BACKEND).
     #[arg(long)]
     backend: Option<String>,
@@ -138,6 +147,22 @@ fn parse_fps(text: &str) -> Result<f32, String> {
         Ok(v) if v.is_finite() && v > 0.0 && v <= 100_000.0 => Ok(v),
         _ => Err(format!("'{text}' is not a frame rate: give frames per second above 0, e.g. 30")),
     }
+}
+
+fn parse_focal(text: &str) -> Result<f32, String> {
+    match text.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e6 => Ok(v),
+        _ => Err(format!("'{text}' is not a focal length: give pixels above 0, e.g. 600")),
+    }
+}
+
+fn parse_point(text: &str) -> Result<[f32; 2], String> {
+    let (x, y) = text.split_once(',').ok_or("expected X,Y in pixels, e.g. 320,240")?;
+    let coordinate = |t: &str| match t.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("'{t}' is not a coordinate in pixels")),
+    };
+    Ok([coordinate(x)?, coordinate(y)?])
 }
 
 fn parse_fraction(text: &str) -> Result<f32, String> {
@@ -228,6 +253,8 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
             },
             ..RefineParams::default()
         }),
+        focal_px: args.focal_px,
+        principal_px: args.principal_px,
         ..EstimateParams::default()
     };
     let backend = gpu::Backend::resolve(request, |notice| eprintln!("notice: {notice}"))?;

@@ -1,7 +1,9 @@
 //! `out_of_model`: the estimator on expressions its own model did not make (see
 //! `muscle_face::out_of_model`): the six basic emotions made by py-feat's map from action units
 //! to the mesh, ramped over 11 frames, fed as 2D points (all 468, all 468 with the head
-//! turning, or the 42 feature points only), and the regenerated face scored on all 468 points against the truth, beside the
+//! turning, each with the affine head pose and with the rigid one that the camera's focal
+//! length allows, or the 42 feature points only), and the regenerated face scored on all 468
+//! points against the truth, beside the
 //! *no motion* and *head only* baselines; then the same faces rendered with green markers on
 //! the feature points, as marker frames. Prints a table, then the action units
 //! (`muscle_face::aus`) the estimate implies at each expression's full frame, given every
@@ -21,8 +23,12 @@ use muscle_face::pipeline::{Estimated, EstimatedFrame, Estimation, Input, ReadOp
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Given {
     AllPoints,
+    /// Every point, the camera's focal length given: a rigid head pose in perspective.
+    AllPointsFocal,
     /// Every point, the head turning (`HeadTurn::DEFAULT`).
     AllPointsTurning,
+    /// As `AllPointsTurning`, the camera's focal length given: a rigid head pose in perspective.
+    AllPointsTurningFocal,
     FeaturePoints,
 }
 
@@ -63,13 +69,32 @@ fn main() -> Result<()> {
     println!("|---|---|---|---|---|---|---|---|");
     let au_map = muscle_face::aus::AuMap::new(&model.face.layout);
     let mut peaks = Vec::new();
-    for given in [Given::AllPoints, Given::AllPointsTurning, Given::FeaturePoints] {
+    let focal_params = EstimateParams {
+        focal_px: Some(model.camera.intrinsics.focal_px[0]),
+        principal_px: Some(model.camera.intrinsics.principal_px),
+        ..EstimateParams::default()
+    };
+    let blocks = [
+        Given::AllPoints,
+        Given::AllPointsFocal,
+        Given::AllPointsTurning,
+        Given::AllPointsTurningFocal,
+        Given::FeaturePoints,
+    ];
+    for given in blocks {
         let label = match given {
             Given::AllPoints => "all 468 points",
+            Given::AllPointsFocal => "all 468, --focal-px",
             Given::AllPointsTurning => "all 468, head turning",
+            Given::AllPointsTurningFocal => "all 468, head turning, --focal-px",
             Given::FeaturePoints => "42 feature points",
         };
-        let turn = (given == Given::AllPointsTurning).then_some(HeadTurn::DEFAULT);
+        let turn = matches!(given, Given::AllPointsTurning | Given::AllPointsTurningFocal).then_some(HeadTurn::DEFAULT);
+        let params = if matches!(given, Given::AllPointsFocal | Given::AllPointsTurningFocal) {
+            focal_params.clone()
+        } else {
+            EstimateParams::default()
+        };
         let (mut totals, mut neutral_total, mut motion_total) = ([0.0f32; 3], 0.0f32, 0.0f32);
         for expression in EXPRESSIONS {
             let truth = test.turning_ramp(expression, turn)?;
@@ -77,8 +102,7 @@ fn main() -> Result<()> {
                 given != Given::FeaturePoints || feature_vertices.contains(&v)
             });
             let input = Input::Points { name: format!("{} ({label})", expression.name), frames };
-            let estimation =
-                Estimation::open(model.clone(), input, &ReadOptions::default(), &EstimateParams::default(), backend)?;
+            let estimation = Estimation::open(model.clone(), input, &ReadOptions::default(), &params, backend)?;
             let Estimated { frames, missing } = estimation.collect(&mut Silent)?;
             if !missing.is_empty() {
                 anyhow::bail!("{}: frames not estimated: {missing:?}", expression.name);

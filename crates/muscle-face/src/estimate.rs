@@ -8,7 +8,9 @@
 //! project the regenerated skin through the model camera and the neutral fit, put the head
 //! motion back, and measure the distance to what was seen at the feature points.
 
-use crate::fitting::{Affine2, AffineCamera, HeadMotion, POSE_PRIOR_WEIGHT, STABLE_VERTICES, fit_similarity};
+use crate::fitting::{
+    Affine2, AffineCamera, HeadMotion, POSE_PRIOR_WEIGHT, Pinhole, RigidPose, STABLE_VERTICES, fit_similarity,
+};
 use crate::networks::Estimator;
 use crate::normalise::{AxesError, FaceAxes};
 use crate::refine::{RefineParams, Refinement};
@@ -62,6 +64,15 @@ pub struct EstimateParams {
     /// Weight of the neutral frame's pose in a frame's pose fit, relative to the data's (see
     /// [`POSE_PRIOR_WEIGHT`]).
     pub pose_prior_weight: f64,
+    /// The input camera's focal length (px): given, the head pose is a rigid rotation and
+    /// translation seen through that pinhole ([`RigidPose`]); `None`, an affine camera
+    /// ([`AffineCamera`]), which cannot tell a turning head's perspective from expression.
+    pub focal_px: Option<f32>,
+    /// The input camera's principal point (px); read with `focal_px` only, and needed with it
+    /// ([`Sequence::start`] refuses a focal length without it;
+    /// [`crate::pipeline::Estimation::open`] puts it at the image's centre when the image size
+    /// is known).
+    pub principal_px: Option<[f32; 2]>,
 }
 
 impl Default for EstimateParams {
@@ -78,6 +89,8 @@ impl Default for EstimateParams {
             min_stable_points: 6,
             pose_shape_share: 0.7,
             pose_prior_weight: POSE_PRIOR_WEIGHT,
+            focal_px: None,
+            principal_px: None,
         }
     }
 }
@@ -104,6 +117,8 @@ impl EstimateParams {
         check(self.min_stable_points >= 4, "min_stable_points", "at least 4 (a pose has 8 unknowns)")?;
         check((0.0..=1.0).contains(&self.pose_shape_share), "pose_shape_share", "from 0 to 1")?;
         check(self.pose_prior_weight.is_finite() && self.pose_prior_weight > 0.0, "pose_prior_weight", "above 0")?;
+        check(self.focal_px.is_none_or(|f| f.is_finite() && f > 0.0), "focal_px", "finite and above 0")?;
+        check(self.principal_px.is_none_or(|c| c.iter().all(|c| c.is_finite())), "principal_px", "finite")?;
         if let Some(smoothing) = &self.smoothing {
             let positive = |v: f32| v.is_finite() && v > 0.0;
             check(
@@ -215,6 +230,9 @@ pub enum EstimateError {
         /// One missing vertex.
         example: u32,
     },
+    /// A focal length without a principal point.
+    #[error("a focal length was given without the principal point (give the image size, or the principal point)")]
+    NoPrincipalPoint,
     /// The neutral points do not determine a fit.
     #[error("frame {frame}: the points are degenerate (collinear or coincident); cannot fit the face")]
     Degenerate {
@@ -284,7 +302,11 @@ pub struct Sequence {
     model_neutral_px: Vec<Option<Vec2>>,
     axes: FaceAxes,
     fit: NeutralFit,
-    neutral_pose: AffineCamera,
+    neutral_pose: HeadPose,
+    /// The shape the head pose is fitted to before the expression moves it (cm, every
+    /// vertex): the model's rest face for an affine pose; for a rigid pose the person's, each
+    /// vertex on its neutral pixel's ray at the model's depth.
+    pose_rest_cm: Vec<[f32; 3]>,
     neighbours: BTreeMap<u32, Vec<(u32, f32)>>,
     /// The last settled state, its muscle vector and its feature displacements (neutral
     /// image, px, in the refinement's vertex order).
@@ -344,16 +366,39 @@ impl Coverage {
     }
 }
 
-/// The head pose of a frame (see [`AffineCamera`]): fitted on the stable points it shows, or,
-/// with fewer than [`EstimateParams::min_stable_points`] of them (markers sit on feature
-/// points, which expressions do move), on every point with the worst-fitting two fifths
-/// dropped; pulled toward `prior` with [`EstimateParams::pose_prior_weight`].
+/// A frame's head pose: an affine camera, or a rigid pose seen through a known pinhole.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum HeadPose {
+    Affine(AffineCamera),
+    Rigid(Pinhole, RigidPose),
+}
+
+impl HeadPose {
+    /// The motion from `self` (the neutral frame's pose) to `frame`.
+    fn motion_to(&self, frame: &Self) -> HeadMotion {
+        match (*self, *frame) {
+            (Self::Rigid(pinhole, neutral), Self::Rigid(_, frame)) => {
+                HeadMotion::Perspective { pinhole, neutral, frame }
+            }
+            (Self::Affine(neutral), Self::Affine(frame)) => HeadMotion::affine(neutral, frame),
+            _ => unreachable!("a sequence's poses are all of one kind"),
+        }
+    }
+}
+
+/// The head pose of a frame: fitted on the stable points it shows, or, with fewer than
+/// [`EstimateParams::min_stable_points`] of them (markers sit on feature points, which
+/// expressions do move), on every point with the worst-fitting two fifths dropped; pulled
+/// toward `prior` (the neutral frame's pose) with [`EstimateParams::pose_prior_weight`].
+/// Without a prior (the neutral frame) a rigid pose starts facing the way `camera` faces the
+/// model, and otherwise from the prior.
 fn fit_head_pose(
     face_cm: &[[f32; 3]],
     points: &BTreeMap<u32, Vec2>,
-    prior: Option<&AffineCamera>,
+    prior: Option<&HeadPose>,
     params: &EstimateParams,
-) -> Option<AffineCamera> {
+    camera: &Camera,
+) -> Option<HeadPose> {
     let pairs = |vertices: &mut dyn Iterator<Item = u32>| -> (Vec<Vec3>, Vec<Vec2>) {
         vertices.filter_map(|v| Some((Vec3::from(*face_cm.get(v as usize)?), *points.get(&v)?))).unzip()
     };
@@ -363,7 +408,23 @@ fn fit_head_pose(
         (from, to) = pairs(&mut points.keys().copied());
         drop_fraction = 0.4;
     }
-    AffineCamera::fit_trimmed(&from, &to, drop_fraction, prior.map(|p| (p, params.pose_prior_weight)))
+    let weight = params.pose_prior_weight;
+    match (prior, params.focal_px.zip(params.principal_px)) {
+        (Some(HeadPose::Affine(prior)), _) => {
+            AffineCamera::fit_trimmed(&from, &to, drop_fraction, Some((prior, weight))).map(HeadPose::Affine)
+        }
+        (Some(HeadPose::Rigid(pinhole, prior)), _) => {
+            RigidPose::fit_trimmed(pinhole, &from, &to, drop_fraction, prior, Some((prior, weight)))
+                .map(|pose| HeadPose::Rigid(*pinhole, pose))
+        }
+        (None, None) => AffineCamera::fit_trimmed(&from, &to, drop_fraction, None).map(HeadPose::Affine),
+        (None, Some((focal_px, principal_px))) => {
+            let pinhole = Pinhole { focal_px, principal_px: Vec2::from(principal_px) };
+            let start = RigidPose::initial(&pinhole, &from, &to, camera.pose.rotation())?;
+            RigidPose::fit_trimmed(&pinhole, &from, &to, drop_fraction, &start, None)
+                .map(|pose| HeadPose::Rigid(pinhole, pose))
+        }
+    }
 }
 
 impl Sequence {
@@ -376,6 +437,9 @@ impl Sequence {
         params: &EstimateParams,
     ) -> Result<Self, EstimateError> {
         let (face, features, camera) = (&*model.face, &*model.features, &model.camera);
+        if params.focal_px.is_some() && params.principal_px.is_none() {
+            return Err(EstimateError::NoPrincipalPoint);
+        }
         let neutral_px: BTreeMap<u32, Vec2> = neutral.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect();
         let mut needed: Vec<u32> = features.points.iter().map(|p| p.vertex).collect();
         needed.sort_unstable();
@@ -423,8 +487,22 @@ impl Sequence {
             .collect();
         let axes = FaceAxes::measure(features, &neutral_vec)
             .map_err(|source| EstimateError::Axes { frame: neutral_frame, source })?;
-        let neutral_pose = fit_head_pose(&face.tissue.rest_positions_cm, &neutral_px, None, params)
+        let rest_cm = &face.tissue.rest_positions_cm;
+        let neutral_pose = fit_head_pose(rest_cm, &neutral_px, None, params, camera)
             .ok_or(EstimateError::Degenerate { frame: neutral_frame })?;
+        let pose_rest_cm = match &neutral_pose {
+            HeadPose::Affine(_) => rest_cm.clone(),
+            HeadPose::Rigid(pinhole, pose) => (0..rest_cm.len())
+                .map(|v| {
+                    let rest = Vec3::from(rest_cm[v]);
+                    let offset = fit.shape_offsets_px.get(&(v as u32)).copied().unwrap_or(Vec2::ZERO);
+                    let seen = neutral_px.get(&(v as u32)).copied().or_else(|| {
+                        Some(fit.model_to_image.apply(model_neutral_px.get(v).copied().flatten()?) + offset)
+                    });
+                    seen.map_or(rest, |px| pose.head_point(pinhole, px, rest)).to_array()
+                })
+                .collect(),
+        };
         let response = LinearResponse::measure(face, &mut solver)
             .map_err(|source| EstimateError::Solve { frame: neutral_frame, source })?;
         let refine_params = params.refinement.unwrap_or_default();
@@ -447,6 +525,7 @@ impl Sequence {
             axes,
             fit,
             neutral_pose,
+            pose_rest_cm,
             neighbours,
             state: None,
             refinement,
@@ -566,18 +645,13 @@ impl Sequence {
         Ok(results)
     }
 
-    /// The shape the head pose is fitted to: the rest face moved
-    /// [`EstimateParams::pose_shape_share`] of the way to `regenerated` (cm).
+    /// The shape the head pose is fitted to: the pose's rest shape moved by
+    /// [`EstimateParams::pose_shape_share`] of `regenerated`'s displacement from rest (cm).
     fn pose_shape_cm(&self, regenerated: &TissueState) -> Vec<[f32; 3]> {
-        self.model
-            .face
-            .tissue
-            .rest_positions_cm
-            .iter()
+        let share = self.params.pose_shape_share;
+        (self.pose_rest_cm.iter().zip(&self.model.face.tissue.rest_positions_cm))
             .zip(&regenerated.positions_cm)
-            .map(|(&rest, &now)| {
-                (Vec3::from(rest) + self.params.pose_shape_share * (Vec3::from(now) - Vec3::from(rest))).to_array()
-            })
+            .map(|((&base, &rest), &now)| (Vec3::from(base) + share * (Vec3::from(now) - Vec3::from(rest))).to_array())
             .collect()
     }
 
@@ -602,9 +676,9 @@ impl Sequence {
     /// `anchor` (see [`crate::refine`]) and smoothed; the pose fitted to `pose_shape_cm`.
     fn prepare(&mut self, input: &FrameInput, anchor: &Anchor, pose_shape_cm: &[[f32; 3]]) -> Prepared {
         let points: BTreeMap<u32, Vec2> = input.points.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect();
-        let pose =
-            fit_head_pose(pose_shape_cm, &points, Some(&self.neutral_pose), &self.params).unwrap_or(self.neutral_pose);
-        let head_motion = HeadMotion::new(self.neutral_pose, pose);
+        let pose = fit_head_pose(pose_shape_cm, &points, Some(&self.neutral_pose), &self.params, &self.model.camera)
+            .unwrap_or(self.neutral_pose);
+        let head_motion = self.neutral_pose.motion_to(&pose);
         let rest = &self.model.face.tissue.rest_positions_cm;
         let measured = |v: u32| -> Option<Vec2> {
             let (&p, &q) = (points.get(&v)?, self.neutral_px.get(&v)?);

@@ -6,10 +6,12 @@
 //! positions of points that expressions move little onto their image positions, with the
 //! worst-fitting fifth dropped and the fit repeated, so a point that an expression does move
 //! cannot pull the pose. Being 3D, it moves points nearer the camera further when the head
-//! turns, which a 2D map between images cannot.
+//! turns, which a 2D map between images cannot. With the camera's focal length known, the
+//! pose is a [`RigidPose`] seen through a [`Pinhole`] instead: a rotation and a translation,
+//! which sees a turning head's perspective as it is.
 
 use face::Face;
-use glam::{DMat3, DVec3, Mat2, Vec2, Vec3};
+use glam::{DMat3, DVec3, Mat2, Mat3, Vec2, Vec3};
 use render::Camera;
 
 /// Every vertex of the model's rest face projected through the model camera (px; `None`
@@ -234,41 +236,252 @@ pub const POSE_PRIOR_WEIGHT: f64 = 1e-2;
 /// expression displacement in the neutral image is what the frame shows beyond where its
 /// neutral self would be under the frame's pose, carried into the neutral view.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HeadMotion {
-    /// The neutral frame's pose.
-    pub neutral: AffineCamera,
-    /// This frame's pose.
-    pub frame: AffineCamera,
-    /// Frame image displacements → neutral image displacements.
-    pub to_neutral: Mat2,
+pub enum HeadMotion {
+    /// Two affine cameras: no focal length known.
+    Affine {
+        /// The neutral frame's pose.
+        neutral: AffineCamera,
+        /// This frame's pose.
+        frame: AffineCamera,
+        /// Frame image displacements → neutral image displacements.
+        to_neutral: Mat2,
+    },
+    /// Two rigid poses seen through one pinhole.
+    Perspective {
+        /// The camera.
+        pinhole: Pinhole,
+        /// The neutral frame's pose.
+        neutral: RigidPose,
+        /// This frame's pose.
+        frame: RigidPose,
+    },
 }
 
 impl HeadMotion {
-    /// The motion from `neutral` to `frame`.
-    pub fn new(neutral: AffineCamera, frame: AffineCamera) -> Self {
-        Self { neutral, frame, to_neutral: frame.displacements_to(&neutral) }
+    /// The motion from `neutral` to `frame`, two affine cameras.
+    pub fn affine(neutral: AffineCamera, frame: AffineCamera) -> Self {
+        Self::Affine { neutral, frame, to_neutral: frame.displacements_to(&neutral) }
     }
 
     /// Where the point `seen_px` of the vertex at model rest position `rest_cm`, neutral image
-    /// position `neutral_px`, would be in the neutral image without the head motion.
+    /// position `neutral_px`, would be in the neutral image without the head motion. Through
+    /// a pinhole: `seen_px` is taken back along its ray to the depth the person's neutral
+    /// vertex has under the frame's pose, into the head's frame, and seen under the neutral
+    /// pose.
     pub fn neutral_image_point(&self, rest_cm: Vec3, neutral_px: Vec2, seen_px: Vec2) -> Vec2 {
-        let person_px = neutral_px - self.neutral.apply(rest_cm);
-        self.neutral.apply(rest_cm)
-            + self.to_neutral * (seen_px - self.frame.apply(rest_cm) - self.frame_displacement(person_px))
-            + person_px
+        match self {
+            Self::Affine { neutral, frame, to_neutral } => {
+                let person_px = neutral_px - neutral.apply(rest_cm);
+                neutral.apply(rest_cm)
+                    + *to_neutral * (seen_px - frame.apply(rest_cm) - affine_frame_displacement(to_neutral, person_px))
+                    + person_px
+            }
+            Self::Perspective { pinhole, neutral, frame } => {
+                let person_cm = neutral.head_point(pinhole, neutral_px, rest_cm);
+                let depth_cm = frame.camera_cm(person_cm).z;
+                let head_cm = frame.to_head(pinhole.back_project(seen_px, depth_cm));
+                pinhole.project(neutral.camera_cm(head_cm)).unwrap_or(neutral_px)
+            }
+        }
     }
 
     /// Where a point at `at_neutral_px` in the neutral image, of the vertex at model rest
     /// position `rest_cm`, is in this frame: the inverse of [`HeadMotion::neutral_image_point`].
     pub fn frame_image_point(&self, rest_cm: Vec3, at_neutral_px: Vec2) -> Vec2 {
-        self.frame.apply(rest_cm) + self.frame_displacement(at_neutral_px - self.neutral.apply(rest_cm))
+        match self {
+            Self::Affine { neutral, frame, to_neutral } => {
+                frame.apply(rest_cm) + affine_frame_displacement(to_neutral, at_neutral_px - neutral.apply(rest_cm))
+            }
+            Self::Perspective { pinhole, neutral, frame } => {
+                let head_cm = neutral.head_point(pinhole, at_neutral_px, rest_cm);
+                pinhole.project(frame.camera_cm(head_cm)).unwrap_or(at_neutral_px)
+            }
+        }
+    }
+}
+
+fn affine_frame_displacement(to_neutral: &Mat2, neutral_displacement_px: Vec2) -> Vec2 {
+    if to_neutral.determinant().abs() < 1e-9 {
+        return neutral_displacement_px;
+    }
+    to_neutral.inverse() * neutral_displacement_px
+}
+
+/// A pinhole camera as the head pose sees it: square pixels, the focal length and the
+/// principal point in pixels; camera coordinates x right, y down, z forward (cm).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pinhole {
+    /// Focal length (px).
+    pub focal_px: f32,
+    /// Principal point (px from the image's top-left corner).
+    pub principal_px: Vec2,
+}
+
+impl Pinhole {
+    /// The image point of camera point `c` (cm); `None` behind or at the camera.
+    pub fn project(&self, c: Vec3) -> Option<Vec2> {
+        (c.z > 1e-3).then(|| self.focal_px * Vec2::new(c.x, c.y) / c.z + self.principal_px)
     }
 
-    fn frame_displacement(&self, neutral_displacement_px: Vec2) -> Vec2 {
-        if self.to_neutral.determinant().abs() < 1e-9 {
-            return neutral_displacement_px;
+    /// The camera point on the ray of image point `p` at depth `depth_cm`.
+    pub fn back_project(&self, p: Vec2, depth_cm: f32) -> Vec3 {
+        let xy = (p - self.principal_px) / self.focal_px * depth_cm;
+        Vec3::new(xy.x, xy.y, depth_cm)
+    }
+}
+
+/// A rigid head pose: a model point X (cm) ↦ camera point R X + t (cm), seen through a
+/// [`Pinhole`]. The model's size is taken for the person's, so a face's distance follows from
+/// its size in the image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigidPose {
+    /// R: model axes → camera axes.
+    pub rotation: Mat3,
+    /// t (cm).
+    pub translation_cm: Vec3,
+}
+
+/// Gauss–Newton iterations of a rigid pose fit at most; it stops earlier when a step moves
+/// the pose by less than 1e-7 (rad and cm).
+const RIGID_ITERATIONS: usize = 30;
+
+impl RigidPose {
+    /// The camera point of model point `x` (cm).
+    pub fn camera_cm(&self, x: Vec3) -> Vec3 {
+        self.rotation * x + self.translation_cm
+    }
+
+    /// The model point of camera point `c` (cm).
+    pub fn to_head(&self, c: Vec3) -> Vec3 {
+        self.rotation.transpose() * (c - self.translation_cm)
+    }
+
+    /// Where the person's vertex that shows at `image_px` lies in the head's frame: on that
+    /// pixel's ray, at the depth of the model's vertex `rest_cm` under this pose.
+    pub fn head_point(&self, pinhole: &Pinhole, image_px: Vec2, rest_cm: Vec3) -> Vec3 {
+        self.to_head(pinhole.back_project(image_px, self.camera_cm(rest_cm).z))
+    }
+
+    /// The image point of model point `x`; `None` behind the camera.
+    pub fn apply(&self, pinhole: &Pinhole, x: Vec3) -> Option<Vec2> {
+        pinhole.project(self.camera_cm(x))
+    }
+
+    /// A first guess for [`RigidPose::fit`]: turned by `rotation`, at the distance where the
+    /// points' spread in the image matches their spread in cm, centred on their centroid.
+    /// `None` with fewer than three points or no spread.
+    pub fn initial(pinhole: &Pinhole, from: &[Vec3], to: &[Vec2], rotation: Mat3) -> Option<Self> {
+        if from.len() < 3 || from.len() != to.len() {
+            return None;
         }
-        self.to_neutral.inverse() * neutral_displacement_px
+        let n = from.len() as f32;
+        let mean_from = from.iter().copied().sum::<Vec3>() / n;
+        let mean_to = to.iter().copied().sum::<Vec2>() / n;
+        let spread_cm = from.iter().map(|&x| (rotation * (x - mean_from)).truncate().length_squared()).sum::<f32>();
+        let spread_px = to.iter().map(|&p| (p - mean_to).length_squared()).sum::<f32>();
+        if !(spread_cm > 0.0 && spread_px > 0.0) {
+            return None;
+        }
+        let depth_cm = pinhole.focal_px * (spread_cm / spread_px).sqrt();
+        let centre = pinhole.back_project(mean_to, depth_cm);
+        Some(Self { rotation, translation_cm: centre - rotation * mean_from })
+    }
+
+    /// The pose taking model points `from` to image points `to` with least squared image
+    /// error, by Gauss–Newton from `start`; pulled toward `prior`'s pose by moving each target
+    /// `weight / (1 + weight)` of the way to where the prior sees the point. `None` with fewer
+    /// than four points, a point behind the camera or a singular step.
+    pub fn fit(
+        pinhole: &Pinhole,
+        from: &[Vec3],
+        to: &[Vec2],
+        start: &Self,
+        prior: Option<(&Self, f64)>,
+    ) -> Option<Self> {
+        if from.len() < 4 || from.len() != to.len() {
+            return None;
+        }
+        let targets: Vec<glam::DVec2> = match prior {
+            Some((pose, weight)) => {
+                let share = weight / (1.0 + weight);
+                from.iter()
+                    .zip(to)
+                    .map(|(&x, &p)| {
+                        let q = pose.apply(pinhole, x).unwrap_or(p);
+                        p.as_dvec2() + share * (q - p).as_dvec2()
+                    })
+                    .collect()
+            }
+            None => to.iter().map(|p| p.as_dvec2()).collect(),
+        };
+        let focal = f64::from(pinhole.focal_px);
+        let principal = pinhole.principal_px.as_dvec2();
+        let mut rotation = start.rotation.as_dmat3();
+        let mut translation = start.translation_cm.as_dvec3();
+        for _ in 0..RIGID_ITERATIONS {
+            let mut normal = [0.0f64; 36];
+            let mut gradient = [[0.0f64; 1]; 6];
+            for (x, target) in from.iter().zip(&targets) {
+                let turned = rotation * x.as_dvec3();
+                let c = turned + translation;
+                if c.z <= 1e-3 {
+                    return None;
+                }
+                let residual = [focal * c.x / c.z + principal.x - target.x, focal * c.y / c.z + principal.y - target.y];
+                // d(image)/dc, then dc/d(ω, t) = [-[R x]×, I].
+                let dc = [
+                    DVec3::new(focal / c.z, 0.0, -focal * c.x / (c.z * c.z)),
+                    DVec3::new(0.0, focal / c.z, -focal * c.y / (c.z * c.z)),
+                ];
+                for (row, r) in dc.iter().zip(residual) {
+                    let jacobian = [
+                        row.y * -turned.z + row.z * turned.y,
+                        row.x * turned.z - row.z * turned.x,
+                        -row.x * turned.y + row.y * turned.x,
+                        row.x,
+                        row.y,
+                        row.z,
+                    ];
+                    for i in 0..6 {
+                        gradient[i][0] -= jacobian[i] * r;
+                        for j in 0..6 {
+                            normal[i * 6 + j] += jacobian[i] * jacobian[j];
+                        }
+                    }
+                }
+            }
+            let step = solve_dense(&mut normal, &mut gradient, 6)?;
+            let turn = DVec3::new(step[0][0], step[1][0], step[2][0]);
+            let shift = DVec3::new(step[3][0], step[4][0], step[5][0]);
+            if !(turn.is_finite() && shift.is_finite()) {
+                return None;
+            }
+            rotation = DMat3::from_quat(glam::DQuat::from_scaled_axis(turn)) * rotation;
+            translation += shift;
+            if turn.length() < 1e-7 && shift.length() < 1e-7 {
+                break;
+            }
+        }
+        Some(Self { rotation: rotation.as_mat3(), translation_cm: translation.as_vec3() })
+    }
+
+    /// [`RigidPose::fit`], then refitted without the worst `drop_fraction` of the points.
+    pub fn fit_trimmed(
+        pinhole: &Pinhole,
+        from: &[Vec3],
+        to: &[Vec2],
+        drop_fraction: f32,
+        start: &Self,
+        prior: Option<(&Self, f64)>,
+    ) -> Option<Self> {
+        fit_trimmed(
+            from,
+            to,
+            drop_fraction,
+            4,
+            |f, t| Self::fit(pinhole, f, t, start, prior),
+            |pose, x| pose.apply(pinhole, x).unwrap_or(Vec2::splat(f32::INFINITY)),
+        )
     }
 }
 
@@ -330,9 +543,9 @@ pub fn thin_plate(sites: &[Vec2], values: &[Vec2], queries: &[Vec2], smoothing: 
     )
 }
 
-/// Solves `m x = rhs` (`size × size`, row-major; two right-hand sides) by Gaussian elimination
+/// Solves `m x = rhs` (`size × size`, row-major; `C` right-hand sides) by Gaussian elimination
 /// with partial pivoting; `None` when `m` is singular.
-fn solve_dense(m: &mut [f64], rhs: &mut [[f64; 2]], size: usize) -> Option<Vec<[f64; 2]>> {
+fn solve_dense<const C: usize>(m: &mut [f64], rhs: &mut [[f64; C]], size: usize) -> Option<Vec<[f64; C]>> {
     let scale = m.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(f64::MIN_POSITIVE);
     for col in 0..size {
         let pivot = (col..size).max_by(|&a, &b| m[a * size + col].abs().total_cmp(&m[b * size + col].abs()))?;
@@ -359,9 +572,9 @@ fn solve_dense(m: &mut [f64], rhs: &mut [[f64; 2]], size: usize) -> Option<Vec<[
             }
         }
     }
-    let mut x = vec![[0.0f64; 2]; size];
+    let mut x = vec![[0.0f64; C]; size];
     for row in (0..size).rev() {
-        for c in 0..2 {
+        for c in 0..C {
             let mut sum = rhs[row][c];
             for k in row + 1..size {
                 sum -= m[row * size + k] * x[k][c];

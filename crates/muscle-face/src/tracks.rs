@@ -214,6 +214,11 @@ impl std::fmt::Debug for TracksReader {
 }
 
 impl TracksReader {
+    /// The image size the points are checked against, if one was given.
+    pub fn image_size_px(&self) -> Option<[u32; 2]> {
+        self.limits.image_size_px
+    }
+
     /// Opens `path` and reads its header.
     pub fn open(path: &Path, limits: ReadLimits) -> Result<Self, TracksError> {
         Self::new(Lines::open(path)?, limits)

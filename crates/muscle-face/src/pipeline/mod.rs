@@ -75,6 +75,9 @@ impl Default for ReadOptions {
 }
 
 /// What an [`Estimation`] hands out, in frame order.
+// Events are handed out one at a time and most are `Estimated`: boxing it would only add an
+// allocation a frame.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug)]
 pub enum Event {
     /// A frame estimated.
@@ -246,6 +249,18 @@ impl Source {
         }
     }
 
+    /// The input images' size (px), when known: the marker frames', or the limit a tracks
+    /// file was read with.
+    fn image_size_px(&self) -> Option<[f32; 2]> {
+        match self {
+            Source::Markers(source) => {
+                source.current.as_ref().map(|f| [f.image.width() as f32 / f.scale, f.image.height() as f32 / f.scale])
+            }
+            Source::Tracks(reader) => reader.image_size_px().map(|[w, h]| [w as f32, h as f32]),
+            Source::Frames(_) => None,
+        }
+    }
+
     /// How many frames are left to read, when it is known (a tracks file is streamed).
     fn remaining(&self) -> Option<usize> {
         match self {
@@ -386,8 +401,18 @@ impl Estimation {
         if let Some(reason) = &neutral.missing_reason {
             bail!("{input_name}: the neutral frame {} has no points: {reason}", neutral.frame);
         }
+        let mut params = params.clone();
+        if params.focal_px.is_some() && params.principal_px.is_none() {
+            let size = source.image_size_px().or(limits.image_size_px.map(|[w, h]| [w as f32, h as f32]));
+            let Some([width, height]) = size else {
+                bail!(
+                    "{input_name}: a focal length needs the principal point: give the image size (--image-size) or the principal point (--principal-px)"
+                );
+            };
+            params.principal_px = Some([0.5 * width, 0.5 * height]);
+        }
         let solver = tissue::Solver::new(model.face.tissue.clone(), backend);
-        let sequence = Sequence::start(model, solver, neutral.frame, &neutral.points_px, params)
+        let sequence = Sequence::start(model, solver, neutral.frame, &neutral.points_px, &params)
             .with_context(|| format!("{input_name}: fitting the face to the neutral frame"))?;
         Ok(Self {
             neutral_image: source.image().cloned(),
