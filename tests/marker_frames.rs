@@ -125,7 +125,7 @@ fn detections(points: &[(u32, glam::Vec2)]) -> Vec<markers::Detection> {
 /// Whether associating `seen` (the chart moved face by face) gives every vertex its own marker.
 fn all_matched(chart: &[(u32, glam::Vec2)], seen: &[(u32, glam::Vec2)]) -> Result<(), String> {
     let (matched, quality) =
-        muscle_face::frames::associate_neutral(chart, &detections(seen), 1.0, 0).map_err(|e| format!("{e:#}"))?;
+        muscle_face::frames::associate_neutral(chart, &detections(seen), 1.0, 0, &[]).map_err(|e| format!("{e:#}"))?;
     if quality.matched != chart.len() {
         return Err(format!("{} of {} matched", quality.matched, quality.expected));
     }
@@ -213,4 +213,30 @@ fn marker_frames_of_a_face_the_model_did_not_make_are_accepted_with_every_marker
         let d = glam::Vec2::from(*at).distance(truth[*vertex as usize].unwrap());
         assert!(d < 1.5, "vertex {vertex}: the marker matched is {d} px from it");
     }
+}
+
+/// A user's correction of the neutral frame's matching: the two lip corners exchange their
+/// markers, the matching says so and flags both as worth checking (each has a nearer marker
+/// now), a second swap puts them back, and a vertex that is not a feature point is refused
+/// naming it.
+#[test]
+fn a_marker_swap_exchanges_two_markers_and_is_reported() {
+    let chart = chart_px();
+    let seen = detections(&chart);
+    let at = |matched: &[markers::ExpectedMarker], v: u32| matched.iter().find(|m| m.id == v).unwrap().position_px;
+    let (plain, _) = muscle_face::frames::associate_neutral(&chart, &seen, 1.0, 0, &[]).unwrap();
+    let (swapped, quality) = muscle_face::frames::associate_neutral(&chart, &seen, 1.0, 0, &[(287, 57)]).unwrap();
+    assert_eq!((at(&swapped, 287), at(&swapped, 57)), (at(&plain, 57), at(&plain, 287)));
+    assert_eq!(quality.swapped, vec![(287, 57)]);
+    assert_eq!(quality.matched, 42);
+    assert!(quality.ambiguous.contains(&287) && quality.ambiguous.contains(&57), "{:?}", quality.ambiguous);
+    let marker = quality.markers_px.iter().find(|m| m.0 == 287).unwrap().1;
+    assert_eq!(marker, at(&plain, 57));
+    assert!(quality.unmatched_px.is_empty());
+    let (back, quality) =
+        muscle_face::frames::associate_neutral(&chart, &seen, 1.0, 0, &[(287, 57), (57, 287)]).unwrap();
+    assert_eq!(at(&back, 287), at(&plain, 287));
+    assert!(quality.ambiguous.is_empty(), "{:?}", quality.ambiguous);
+    let error = muscle_face::frames::associate_neutral(&chart, &seen, 1.0, 0, &[(287, 61)]).unwrap_err().to_string();
+    assert!(error.contains("287:61") && error.contains("vertex 61 is not a feature point"), "{error}");
 }

@@ -105,6 +105,11 @@ struct Args {
     /// Skip frames that cannot be read instead of stopping (they are listed in the report).
     #[arg(long)]
     skip_bad_frames: bool,
+    /// Correct the neutral frame's marker matching: the feature points at vertices A and B
+    /// exchange their markers (repeatable, applied in order; report.json's neutral_markers
+    /// lists the ambiguous matches to check).
+    #[arg(long = "swap-markers", value_name = "A:B", value_parser = parse_swap)]
+    swap_markers: Vec<(u32, u32)>,
     /// Do not write the regenerated frames (image input only).
     #[arg(long)]
     no_frames: bool,
@@ -163,6 +168,12 @@ fn parse_point(text: &str) -> Result<[f32; 2], String> {
         _ => Err(format!("'{t}' is not a coordinate in pixels")),
     };
     Ok([coordinate(x)?, coordinate(y)?])
+}
+
+fn parse_swap(text: &str) -> Result<(u32, u32), String> {
+    let (a, b) = text.split_once(':').ok_or("expected two vertices A:B, e.g. 61:291")?;
+    let vertex = |t: &str| t.trim().parse::<u32>().map_err(|_| format!("'{t}' is not a vertex number"));
+    Ok((vertex(a)?, vertex(b)?))
 }
 
 fn parse_fraction(text: &str) -> Result<f32, String> {
@@ -240,6 +251,7 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         image_size_px: args.image_size,
         skip_bad_frames: args.skip_bad_frames,
         keep_images: !args.no_frames,
+        marker_swaps: args.swap_markers.clone(),
     };
     let params = EstimateParams {
         neutral_frame: args.neutral,

@@ -249,11 +249,20 @@ impl EditorApp {
                 hovered: self.state.hovered,
             };
             let layout = if reference.is_some() { view.reference_layout } else { ReferenceLayout::Face };
+            // The neutral frame's markers are labelled while the matching is shown.
+            let matching = self
+                .state
+                .timeline
+                .as_ref()
+                .filter(|t| t.current == 0)
+                .and_then(|t| t.markers.as_ref())
+                .filter(|m| m.shown);
             let reference_frame = reference.map(|reference| ReferenceFrame {
                 reference,
                 texture: texture.as_ref(),
                 skin_cm: skin,
                 options: &view,
+                matching,
             });
             match (layout, reference_frame) {
                 (ReferenceLayout::Overlay, Some(r)) => {
@@ -268,6 +277,9 @@ impl EditorApp {
                 _ => view_ui::view_ui(ui, &self.geometry, &frame, &mut orbit),
             }
         });
+        if let Some(markers) = self.state.timeline.as_ref().and_then(|t| t.markers.as_ref()) {
+            crate::ui::markers_ui::markers_ui(&ctx, markers, busy, &mut commands);
+        }
         file_ui::file_ui(&ctx, self.state.prompt.as_ref(), &mut commands);
         (self.state.view, self.state.orbit) = (view, orbit);
         for command in commands {
@@ -370,8 +382,14 @@ impl EditorApp {
                 });
                 Message::info(text)
             }
-            Ok(JobOutcome::Sequence(Ok(timeline))) => {
+            Ok(JobOutcome::Sequence(Ok(mut timeline))) => {
                 let text = format!("opened {}: {} frames estimated", timeline.name, timeline.frames.len());
+                // Estimated again after a correction: the matching stays in view.
+                let shown = self.state.timeline.as_ref().and_then(|t| t.markers.as_ref()).filter(|m| m.shown);
+                let source = shown.map(|m| m.source.clone());
+                if let Some(markers) = &mut timeline.markers {
+                    markers.shown = source.as_ref() == Some(&markers.source);
+                }
                 commands.push(Command::OpenTimeline(Box::new(timeline)));
                 Message::info(text)
             }
@@ -431,6 +449,17 @@ impl EditorApp {
                         landmarks.as_deref(),
                         progress,
                     ))
+                });
+            }
+            AppAction::SwapMarkers => {
+                let markers = self.state.timeline.as_ref().and_then(|t| t.markers.as_ref());
+                let Some((path, swaps)) = markers.and_then(|m| Some((m.source.clone(), m.next_swaps()?))) else {
+                    self.state.message = Some(Message::error("pick two different feature points to swap first"));
+                    return;
+                };
+                let (model, backend) = (self.model.clone(), self.backend);
+                self.start_job(&format!("Estimating {} again", files::file_name(&path)), move |progress| {
+                    JobOutcome::Sequence(estimation::open_sequence(&model, backend, &path, &swaps, progress))
                 });
             }
             AppAction::CancelJob => {
@@ -501,7 +530,7 @@ impl EditorApp {
                     FilePurpose::OpenSequence => {
                         let (model, backend) = (self.model.clone(), self.backend);
                         self.start_job(&format!("Opening {}", files::file_name(&path)), move |progress| {
-                            JobOutcome::Sequence(estimation::open_sequence(&model, backend, &path, progress))
+                            JobOutcome::Sequence(estimation::open_sequence(&model, backend, &path, &[], progress))
                         });
                     }
                     FilePurpose::ExportObj | FilePurpose::ExportGltf => {

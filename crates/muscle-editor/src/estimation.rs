@@ -4,7 +4,7 @@
 //! ([`muscle_face::pipeline`]) under another shell; the results become plain state.
 
 use crate::state::reference::{Fit, ImageProjection, Reference};
-use crate::state::timeline::{Timeline, TimelineFrame};
+use crate::state::timeline::{MarkerMatching, Timeline, TimelineFrame};
 use anyhow::{Context, Result, bail};
 use face::MuscleVector;
 use glam::Vec2;
@@ -179,15 +179,18 @@ impl SequenceSource {
 }
 
 /// The sequence at `path` on a timeline: estimated from its frames or landmarks, or read from
-/// the result folder `estimate` wrote.
+/// the result folder `estimate` wrote. Marker frames are matched on the neutral frame with
+/// `marker_swaps` applied (see [`muscle_face::frames::MarkerSwap`]), and the timeline keeps
+/// the matching.
 pub fn open_sequence(
     model: &Model,
     backend: gpu::Backend,
     path: &Path,
+    marker_swaps: &[muscle_face::frames::MarkerSwap],
     progress: &mut dyn Progress,
 ) -> Result<Timeline> {
     let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
-    let read = ReadOptions::default();
+    let read = ReadOptions { marker_swaps: marker_swaps.to_vec(), ..ReadOptions::default() };
     let (input, neutral_frame, image_paths) = match SequenceSource::of(path)? {
         SequenceSource::ResultFolder(folder) => return read_result_folder(model, &folder, name),
         SequenceSource::Frames(folder) => {
@@ -203,6 +206,12 @@ pub fn open_sequence(
     let params = EstimateParams { neutral_frame, ..EstimateParams::default() };
     let fps = params.fps;
     let estimation = Estimation::open(model.clone(), input, &read, &params, backend)?;
+    let markers = estimation.neutral_match().map(|result| MarkerMatching {
+        source: path.to_path_buf(),
+        result: result.clone(),
+        picked: [None, None],
+        shown: false,
+    });
     let Estimated { frames, missing } = estimation.collect(progress)?;
     if frames.is_empty() {
         bail!("{}: no frame could be estimated", path.display());
@@ -228,7 +237,9 @@ pub fn open_sequence(
             }
         })
         .collect();
-    Ok(Timeline::new(name, fps, frames, missing))
+    let mut timeline = Timeline::new(name, fps, frames, missing);
+    timeline.markers = markers;
+    Ok(timeline)
 }
 
 /// The region shown for a sequence: its first frame's image, else its points.

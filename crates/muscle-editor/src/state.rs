@@ -280,6 +280,9 @@ pub enum AppAction {
         /// The file.
         path: PathBuf,
     },
+    /// Estimate the marker sequence on the timeline again, the two picked vertices' markers
+    /// exchanged on its neutral frame (after the exchanges made before).
+    SwapMarkers,
 }
 
 /// A change the panels ask for.
@@ -362,6 +365,15 @@ pub enum Command {
     SetSmoothing(f32),
     /// Gives the playhead's frame back to its curve, dropping its edit (one undo step).
     RevertFrame,
+    /// Shows or hides the marker sequence's matching.
+    ShowMarkerMatching(bool),
+    /// Picks the vertex in `slot` (0 or 1) of the next marker swap, or clears it.
+    PickMarkerSwap {
+        /// The slot.
+        slot: usize,
+        /// The vertex (a feature point), or none.
+        vertex: Option<u32>,
+    },
 }
 
 /// What undo returns to: the vector and, on a timeline, the frame it was the vector of and
@@ -673,6 +685,18 @@ impl EditorState {
                 {
                     self.history.record(before);
                     self.show_frame();
+                }
+            }
+            Command::ShowMarkerMatching(shown) => {
+                if let Some(markers) = self.timeline.as_mut().and_then(|t| t.markers.as_mut()) {
+                    markers.shown = shown;
+                }
+            }
+            Command::PickMarkerSwap { slot, vertex } => {
+                if let Some(markers) = self.timeline.as_mut().and_then(|t| t.markers.as_mut())
+                    && slot < 2
+                {
+                    markers.picked[slot] = vertex;
                 }
             }
         }

@@ -97,3 +97,19 @@ fn a_sequence_on_the_timeline() {
     wait_until_done(&mut harness);
     snapshot(&mut harness, "sequence_timeline");
 }
+
+#[test]
+fn a_marker_sequences_matching_on_its_neutral_frame() {
+    let frames = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/samples/markers-smile/frames");
+    let dialog = ScriptedDialog::default();
+    let Some(mut harness) = editor(&dialog) else { return };
+    open_file(&mut harness, &dialog, "Open sequence", &frames);
+    wait_until_done(&mut harness);
+    let ctx = egui::Context::default();
+    harness.state_mut().apply(&ctx, Command::DismissMessage);
+    harness.state_mut().apply(&ctx, Command::ShowMarkerMatching(true));
+    harness.state_mut().apply(&ctx, Command::PickMarkerSwap { slot: 0, vertex: Some(287) });
+    harness.state_mut().apply(&ctx, Command::PickMarkerSwap { slot: 1, vertex: Some(57) });
+    wait_until_done(&mut harness);
+    snapshot(&mut harness, "marker_matching");
+}

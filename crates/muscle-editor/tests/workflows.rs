@@ -232,6 +232,38 @@ fn a_sequence_opens_on_the_timeline_keeps_an_edit_and_exports_curves_and_animati
 }
 
 #[test]
+fn a_marker_sequence_shows_its_matching_and_a_swap_estimates_it_again_with_the_markers_exchanged() {
+    let dialog = ScriptedDialog::default();
+    let mut harness = editor(&dialog);
+    open_file(&mut harness, &dialog, "Open sequence", &marker_sample().join("frames"));
+    wait_until_done(&mut harness);
+    let before = harness.state().state().timeline.clone().expect("the sequence is on the timeline");
+    let markers = before.markers.as_ref().expect("a marker sequence keeps its matching");
+    assert_eq!((markers.result.matched, markers.result.expected), (42, 42));
+    assert!(markers.result.swapped.is_empty() && markers.result.ambiguous.is_empty());
+    assert!(!markers.shown);
+    click(&mut harness, "Markers 42/42");
+    assert!(harness.state().state().timeline.as_ref().unwrap().markers.as_ref().unwrap().shown);
+    harness.get_by_label("Marker matching");
+    // The lip corners' markers exchanged: the user picks both and estimates again.
+    let ctx = egui::Context::default();
+    harness.state_mut().apply(&ctx, Command::PickMarkerSwap { slot: 0, vertex: Some(287) });
+    harness.state_mut().apply(&ctx, Command::PickMarkerSwap { slot: 1, vertex: Some(57) });
+    harness.run_ok();
+    click(&mut harness, "Swap and estimate again");
+    wait_until_done(&mut harness);
+    let after = harness.state().state().timeline.clone().unwrap();
+    let markers = after.markers.as_ref().unwrap();
+    assert_eq!(markers.result.swapped, vec![(287, 57)]);
+    assert!(markers.shown, "the matching stays in view");
+    assert!(markers.result.ambiguous.contains(&287) && markers.result.ambiguous.contains(&57));
+    let neutral = |t: &muscle_editor::state::timeline::Timeline, v: u32| t.frames[0].reference.measured_px[&v];
+    assert_eq!(neutral(&after, 287), neutral(&before, 57), "vertex 287 has 57's marker now");
+    assert_eq!(neutral(&after, 57), neutral(&before, 287));
+    assert_ne!(after.frames[20].estimated, before.frames[20].estimated, "the curves are estimated again");
+}
+
+#[test]
 fn a_result_folder_of_estimate_opens_with_its_curves() {
     let folder = scratch_folder("result");
     let out = folder.join("out");

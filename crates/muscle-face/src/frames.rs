@@ -218,6 +218,8 @@ pub struct MarkerTracking {
     pub reacquisitions: usize,
     /// How the neutral frame's markers were matched, once they are.
     pub neutral_match: Option<NeutralMatch>,
+    /// Corrections of the neutral frame's matching.
+    swaps: Vec<MarkerSwap>,
 }
 
 /// Two detections nearer than this to a point's guess, apart by less than this (px on frames
@@ -237,9 +239,31 @@ pub struct NeutralMatch {
     /// Matched vertices for which another marker was nearly as near (within
     /// [`AMBIGUITY_MARGIN_PX`] of the one taken): the matches to check.
     pub ambiguous: Vec<u32>,
+    /// Per matched vertex, its marker on the neutral frame (px, working size).
+    pub markers_px: Vec<(u32, [f32; 2])>,
+    /// Markers no vertex took (px, working size).
+    pub unmatched_px: Vec<[f32; 2]>,
+    /// The corrections applied after the matching ([`MarkerSwap`]), in order.
+    pub swapped: Vec<MarkerSwap>,
 }
 
+/// A correction of the neutral frame's matching: the two feature points (vertices) exchange
+/// their markers; when only one has a marker, the other takes it. Given by a user who saw the
+/// matching go wrong (`estimate --swap-markers A:B`, the Muscle Editor's marker matching).
+pub type MarkerSwap = (u32, u32);
+
 impl NeutralMatch {
+    /// Its positions and distances in pixels `factor` times as large (from the working size
+    /// back to the input frame's).
+    pub fn scale(&mut self, factor: f32) {
+        for residual in &mut self.residuals_px {
+            residual.1 *= factor;
+        }
+        for p in self.markers_px.iter_mut().map(|m| &mut m.1).chain(&mut self.unmatched_px) {
+            *p = p.map(|c| c * factor);
+        }
+    }
+
     /// The mean and the largest residual (px).
     pub fn residual_summary_px(&self) -> (f32, f32) {
         let n = self.residuals_px.len().max(1) as f32;
@@ -263,7 +287,14 @@ impl MarkerTracking {
             frame_scale: 1.0,
             reacquisitions: 0,
             neutral_match: None,
+            swaps: Vec::new(),
         }
+    }
+
+    /// With `swaps` applied to the neutral frame's matching, in order (see [`MarkerSwap`]).
+    pub fn with_swaps(mut self, swaps: Vec<MarkerSwap>) -> Self {
+        self.swaps = swaps;
+        self
     }
 
     /// The markers of the next frame, by vertex (the first call takes the neutral frame).
@@ -277,7 +308,7 @@ impl MarkerTracking {
                 let mut detector = markers::Detector::new(params.detector)?;
                 let detections = detector.detect(view);
                 let (expected, quality) =
-                    associate_neutral(&self.model_feature_px, &detections, factor, self.allowed_missing)
+                    associate_neutral(&self.model_feature_px, &detections, factor, self.allowed_missing, &self.swaps)
                         .context("the neutral frame")?;
                 self.neutral_match = Some(quality);
                 self.frame_scale = factor;
@@ -418,13 +449,16 @@ fn local_guess(
         .collect()
 }
 
-/// Matches the neutral frame's markers to the feature points (see [`association_rounds`]);
-/// fails, saying how many were found, when more than `allowed_missing` of them lack a marker.
+/// Matches the neutral frame's markers to the feature points (see [`association_rounds`]),
+/// then applies `swaps` in order; fails, saying how many were found, when more than
+/// `allowed_missing` of them lack a marker, and naming the vertex when a swap names one that
+/// is not a feature point or two that both lack a marker.
 pub fn associate_neutral(
     model: &[(u32, Vec2)],
     detections: &[markers::Detection],
     gate_scale: f32,
     allowed_missing: usize,
+    swaps: &[MarkerSwap],
 ) -> Result<(Vec<markers::ExpectedMarker>, NeutralMatch)> {
     let expected_count = model.len();
     if detections.len() + allowed_missing < expected_count {
@@ -435,41 +469,53 @@ pub fn associate_neutral(
     }
     let (association, guess) =
         association_rounds(model, detections, gate_scale).context("the markers do not form a face")?;
-    if association.missing_ids.len() > allowed_missing {
+    let mut taken = association.detection_index;
+    for &(a, b) in swaps {
+        let index = |v: u32| {
+            model.iter().position(|m| m.0 == v).with_context(|| {
+                format!("the marker swap {a}:{b}: vertex {v} is not a feature point (the placement chart's vertices)")
+            })
+        };
+        let (i, j) = (index(a)?, index(b)?);
+        if taken[i].is_none() && taken[j].is_none() {
+            bail!("the marker swap {a}:{b}: neither vertex has a marker to exchange");
+        }
+        taken.swap(i, j);
+    }
+    let missing: Vec<u32> = model.iter().zip(&taken).filter(|(_, t)| t.is_none()).map(|(m, _)| m.0).collect();
+    if missing.len() > allowed_missing {
         bail!(
             "too few markers where the placement chart puts them: {} of {expected_count} matched ({} markers found); missing at vertices {:?}",
-            expected_count - association.missing_ids.len(),
+            expected_count - missing.len(),
             detections.len(),
-            association.missing_ids
+            missing
         );
     }
-    if !association.missing_ids.is_empty() {
-        eprintln!(
-            "warning: no marker found for the feature points at vertices {:?}; they count as not moving",
-            association.missing_ids
-        );
+    if !missing.is_empty() {
+        eprintln!("warning: no marker found for the feature points at vertices {missing:?}; they count as not moving");
     }
     let seen: Vec<Vec2> = detections.iter().map(|d| Vec2::from(d.centre_px)).collect();
     let mut quality = NeutralMatch {
-        matched: expected_count - association.missing_ids.len(),
+        matched: expected_count - missing.len(),
         expected: expected_count,
         residuals_px: Vec::new(),
         ambiguous: Vec::new(),
+        markers_px: Vec::new(),
+        unmatched_px: (0..seen.len()).filter(|k| !taken.contains(&Some(*k))).map(|k| seen[k].to_array()).collect(),
+        swapped: swaps.to_vec(),
     };
-    for ((m, g), j) in model.iter().zip(&guess).zip(&association.detection_index) {
+    for ((m, g), j) in model.iter().zip(&guess).zip(&taken) {
         let Some(j) = *j else { continue };
-        let taken = g.distance(seen[j]);
-        quality.residuals_px.push((m.0, taken));
+        let distance = g.distance(seen[j]);
+        quality.residuals_px.push((m.0, distance));
+        quality.markers_px.push((m.0, seen[j].to_array()));
         let other =
             seen.iter().enumerate().filter(|&(k, _)| k != j).map(|(_, p)| g.distance(*p)).fold(f32::INFINITY, f32::min);
-        if other - taken < AMBIGUITY_MARGIN_PX * gate_scale {
+        if other - distance < AMBIGUITY_MARGIN_PX * gate_scale {
             quality.ambiguous.push(m.0);
         }
     }
-    let markers = model
-        .iter()
-        .zip(&association.positions_px)
-        .filter_map(|(m, p)| Some(markers::ExpectedMarker { id: m.0, position_px: (*p)? }))
-        .collect();
+    let markers =
+        quality.markers_px.iter().map(|&(id, position_px)| markers::ExpectedMarker { id, position_px }).collect();
     Ok((markers, quality))
 }

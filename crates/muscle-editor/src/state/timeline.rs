@@ -45,14 +45,43 @@ pub struct Timeline {
     pub playing: bool,
     /// The smoothing's standard deviation (frames), 0 for none.
     pub smoothing_frames: f32,
+    /// How the neutral frame's markers were matched, for a sequence of marker frames.
+    pub markers: Option<MarkerMatching>,
     smoothed: Vec<MuscleVector>,
+}
+
+/// A marker sequence's matching of its neutral frame's markers to the feature points, and the
+/// correction being picked: two vertices whose markers are to be exchanged (see
+/// [`muscle_face::frames::MarkerSwap`]) before the sequence is estimated again.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MarkerMatching {
+    /// The frames folder, estimated again with the corrections.
+    pub source: PathBuf,
+    /// The matching, with the corrections it was made with (`result.swapped`).
+    pub result: muscle_face::frames::NeutralMatch,
+    /// The two vertices picked for the next swap.
+    pub picked: [Option<u32>; 2],
+    /// Whether the matching is shown (its window, and the markers labelled on the neutral
+    /// frame).
+    pub shown: bool,
+}
+
+impl MarkerMatching {
+    /// The corrections to estimate with next: those made so far and the picked pair, when
+    /// two different vertices are picked.
+    pub fn next_swaps(&self) -> Option<Vec<muscle_face::frames::MarkerSwap>> {
+        match self.picked {
+            [Some(a), Some(b)] if a != b => Some(self.result.swapped.iter().copied().chain([(a, b)]).collect()),
+            _ => None,
+        }
+    }
 }
 
 impl Timeline {
     /// A timeline of `frames` (at least one) at `fps`, at its first frame, not smoothed.
     pub fn new(name: String, fps: f32, frames: Vec<TimelineFrame>, missing: Vec<(usize, usize, String)>) -> Self {
         let smoothed = frames.iter().map(|f| f.estimated.clone()).collect();
-        Self { name, fps, frames, missing, current: 0, playing: false, smoothing_frames: 0.0, smoothed }
+        Self { name, fps, frames, missing, current: 0, playing: false, smoothing_frames: 0.0, markers: None, smoothed }
     }
 
     /// The vector of frame `index`: its edit, or its estimate smoothed.

@@ -3,6 +3,7 @@
 //! muscle vector itself.
 
 pub mod file_ui;
+pub mod markers_ui;
 pub mod menu_ui;
 pub mod photo_ui;
 pub mod reference_ui;

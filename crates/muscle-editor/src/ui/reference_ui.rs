@@ -3,6 +3,7 @@
 //! each (its error), and the pins to drag when the face is fitted by hand.
 
 use crate::state::reference::{Fit, Reference, summarise};
+use crate::state::timeline::MarkerMatching;
 use crate::state::{Command, ViewOptions};
 use crate::view::{FaceGeometry, Paint, image_face_mesh};
 use egui::{Color32, Pos2, Rect, Shape, Stroke};
@@ -19,6 +20,10 @@ pub const ERROR_COLOUR: Color32 = Color32::from_rgb(250, 210, 60);
 pub const OVERLAY_COLOUR: [u8; 3] = [150, 190, 240];
 /// Pins.
 pub const PIN_COLOUR: Color32 = Color32::from_rgb(90, 170, 255);
+/// A marker whose match to its feature point is to be checked.
+pub const AMBIGUOUS_COLOUR: Color32 = Color32::from_rgb(255, 150, 40);
+/// A marker picked for a swap.
+pub const PICKED_COLOUR: Color32 = Color32::from_rgb(90, 170, 255);
 
 /// What the reference pane draws.
 #[derive(Clone, Copy)]
@@ -31,6 +36,8 @@ pub struct ReferenceFrame<'a> {
     pub skin_cm: &'a [[f32; 3]],
     /// The view's options (opacities, overlays).
     pub options: &'a ViewOptions,
+    /// The marker matching to label the neutral frame's markers with, when it is shown.
+    pub matching: Option<&'a MarkerMatching>,
 }
 
 impl std::fmt::Debug for ReferenceFrame<'_> {
@@ -82,6 +89,31 @@ fn view_direction(fit: &Fit) -> Vec3 {
     }
 }
 
+/// Every matched marker ringed, the matches to check in orange and the picked ones in blue,
+/// those labelled with their vertex, and any other under the pointer; the markers no vertex
+/// took as grey rings.
+fn draw_matching(painter: &egui::Painter, map: &ImageToScreen, matching: &MarkerMatching, pointer: Option<Pos2>) {
+    let result = &matching.result;
+    for &(vertex, at) in &result.markers_px {
+        let at = map.to_screen(Vec2::from(at));
+        let (colour, labelled) = if matching.picked.contains(&Some(vertex)) {
+            (PICKED_COLOUR, true)
+        } else if result.ambiguous.contains(&vertex) {
+            (AMBIGUOUS_COLOUR, true)
+        } else {
+            (Color32::WHITE, pointer.is_some_and(|p| p.distance(at) < 8.0))
+        };
+        painter.circle_stroke(at, 5.0, Stroke::new(1.5, colour));
+        if labelled {
+            let font = egui::FontId::proportional(12.0);
+            painter.text(at + egui::vec2(6.0, -6.0), egui::Align2::LEFT_BOTTOM, vertex.to_string(), font, colour);
+        }
+    }
+    for &at in &result.unmatched_px {
+        painter.circle_stroke(map.to_screen(Vec2::from(at)), 6.0, Stroke::new(1.5, Color32::GRAY));
+    }
+}
+
 /// Draws `frame` into the space left, and sends pin moves.
 pub fn reference_ui(
     ui: &mut egui::Ui,
@@ -89,7 +121,7 @@ pub fn reference_ui(
     frame: &ReferenceFrame<'_>,
     commands: &mut Vec<Command>,
 ) {
-    let (rect, _) = ui.allocate_exact_size(ui.available_size(), egui::Sense::hover());
+    let (rect, response) = ui.allocate_exact_size(ui.available_size(), egui::Sense::hover());
     let reference = frame.reference;
     let map = ImageToScreen::fit(reference.extent_px, rect);
     let painter = ui.painter_at(rect);
@@ -129,6 +161,9 @@ pub fn reference_ui(
             }
             painter.circle_filled(at, 2.5, MEASURED_COLOUR);
         }
+    }
+    if let Some(matching) = frame.matching {
+        draw_matching(&painter, &map, matching, response.hover_pos());
     }
     if let Fit::Pins { pins, .. } = &reference.fit {
         for (i, pin) in pins.iter().enumerate() {

@@ -79,6 +79,10 @@ pub fn timeline_ui(ui: &mut egui::Ui, state: &EditorState, busy: bool, commands:
         }
         ui.label(format!("{} edited", timeline.edited_frames()));
         ui.separator();
+        if let Some(markers) = &timeline.markers {
+            crate::ui::markers_ui::markers_button_ui(ui, markers, commands);
+            ui.separator();
+        }
         let export = |purpose| Command::App(AppAction::Choose(purpose));
         if ui.add_enabled(!busy, egui::Button::new("Export glTF…")).clicked() {
             commands.push(export(FilePurpose::ExportAnimation));

@@ -240,6 +240,7 @@ pub fn write_folder(
                 "mean_residual_px": mean,
                 "max_residual_px": max,
                 "ambiguous_vertices": m.ambiguous,
+                "swapped": m.swapped,
             })
         }),
         "seconds": {"total": started.elapsed().as_secs_f64(), "frames": frames_s},

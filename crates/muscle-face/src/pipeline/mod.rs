@@ -60,6 +60,8 @@ pub struct ReadOptions {
     pub skip_bad_frames: bool,
     /// Keep each marker frame (at its working size) in its [`Event::Estimated`], for painting.
     pub keep_images: bool,
+    /// Corrections of the neutral frame's marker matching (marker input), in order.
+    pub marker_swaps: Vec<frames::MarkerSwap>,
 }
 
 impl Default for ReadOptions {
@@ -70,6 +72,7 @@ impl Default for ReadOptions {
             image_size_px: None,
             skip_bad_frames: false,
             keep_images: false,
+            marker_swaps: Vec::new(),
         }
     }
 }
@@ -219,7 +222,11 @@ impl MarkerSource {
         let working = WorkingFrame::new(image);
         let image = &working.image;
         let view = markers::RgbView::new(image.width() as usize, image.height() as usize, image.as_raw())?;
+        let neutral = self.tracking.neutral_match.is_none();
         let tracked = self.tracking.track(view).with_context(|| name)?;
+        if neutral && let Some(matching) = &mut self.tracking.neutral_match {
+            matching.scale(1.0 / working.scale);
+        }
         let points_px = tracked.into_iter().map(|(v, p)| (v, p.map(|c| c / working.scale))).collect();
         self.current = Some(working);
         Ok(Some(FramePoints { frame: k, points_px, missing_reason: None }))
@@ -314,7 +321,7 @@ impl Estimation {
             ..ReadLimits::new(model.face.tissue.surface_count())
         };
         let markers = |frames: MarkerFrames| {
-            let tracking = MarkerTracking::new(&model, params);
+            let tracking = MarkerTracking::new(&model, params).with_swaps(read.marker_swaps.clone());
             Source::Markers(Box::new(MarkerSource::new(frames, tracking, read.skip_bad_frames)))
         };
         let (mut source, info) = match input {
@@ -461,7 +468,8 @@ impl Estimation {
         }
     }
 
-    /// How the neutral frame's markers were matched to the feature points (marker input).
+    /// How the neutral frame's markers were matched to the feature points (marker input), in
+    /// the input frame's pixels.
     pub fn neutral_match(&self) -> Option<&frames::NeutralMatch> {
         match &self.source {
             Source::Markers(source) => source.tracking.neutral_match.as_ref(),
