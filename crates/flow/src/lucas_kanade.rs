@@ -1,0 +1,250 @@
+//! Pyramidal Lucas–Kanade point tracking with a forward–backward check.
+
+use crate::image::{GreyImage, Pyramid};
+use glam::{Mat2, Vec2};
+
+/// What became of a tracked point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrackStatus {
+    /// Tracked.
+    Tracked,
+    /// Its window in the first image has too little texture to fix a motion (the smaller
+    /// eigenvalue of its structure tensor is under [`LucasKanade::min_eigenvalue`]).
+    Flat,
+    /// It left the image (or started outside it).
+    OutOfImage,
+    /// Tracked back from where it went, it missed its start by more than
+    /// [`LucasKanade::max_round_trip_px`].
+    Inconsistent,
+    /// The iteration diverged.
+    Lost,
+}
+
+/// One point's result.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Track {
+    /// Where it went (px); its start when it was not tracked.
+    pub position_px: Vec2,
+    /// Whether it can be trusted.
+    pub status: TrackStatus,
+    /// With [`LucasKanade::track_checked`]: how far the round trip missed its start (px).
+    pub round_trip_px: Option<f32>,
+}
+
+impl Track {
+    /// Whether it was tracked (and passed the check, if it was checked).
+    pub fn is_tracked(&self) -> bool {
+        self.status == TrackStatus::Tracked
+    }
+}
+
+/// The tracker's parameters; [`LucasKanade::default`] gives the values it was measured with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LucasKanade {
+    /// The window is `2 r + 1` px square at every level.
+    pub window_radius_px: usize,
+    /// Pyramid levels used (the pyramids may have more).
+    pub levels: usize,
+    /// Gauss–Newton steps per level at most.
+    pub max_iterations: usize,
+    /// A step shorter than this ends a level's iteration (px).
+    pub epsilon_px: f32,
+    /// The smaller eigenvalue of a window's structure tensor over its pixel count, below
+    /// which the point is [`TrackStatus::Flat`] (grey levels² per px²).
+    pub min_eigenvalue: f32,
+    /// The largest round-trip error [`LucasKanade::track_checked`] accepts (px).
+    pub max_round_trip_px: f32,
+}
+
+impl Default for LucasKanade {
+    fn default() -> Self {
+        Self {
+            window_radius_px: 7,
+            levels: 4,
+            max_iterations: 20,
+            epsilon_px: 0.01,
+            min_eigenvalue: 1.0,
+            max_round_trip_px: 0.5,
+        }
+    }
+}
+
+/// A point's window in the first image at one level: the sums the Gauss–Newton step needs,
+/// and the inverse of its structure tensor.
+struct Template {
+    /// Its values less their mean.
+    values: Vec<f32>,
+    /// The gradient at each of its pixels.
+    gradients: Vec<Vec2>,
+    /// Σ (value − mean) × gradient.
+    value_gradient: Vec2,
+    /// Σ gradient.
+    gradient_sum: Vec2,
+    inverse_tensor: Mat2,
+    min_eigenvalue: f32,
+}
+
+/// The pixels of `image`'s `(2 r + 1)²` window about `centre`, bilinearly interpolated, in
+/// row order, to `visit`. Every pixel of the window shares one set of interpolation weights;
+/// a window inside the image is read without clamping.
+fn for_window(image: &GreyImage, centre: Vec2, r: usize, mut visit: impl FnMut(usize, f32)) {
+    let (x0, y0) = (centre.x.floor(), centre.y.floor());
+    let (fx, fy) = (centre.x - x0, centre.y - y0);
+    let weights = [(1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy];
+    let (x0, y0, r) = (x0 as isize, y0 as isize, r as isize);
+    let (w, h) = (image.width() as isize, image.height() as isize);
+    let side = 2 * r + 1;
+    if x0 - r >= 0 && y0 - r >= 0 && x0 + r + 1 < w && y0 + r + 1 < h {
+        let pixels = image.pixels();
+        for dy in 0..side {
+            let row = ((y0 - r + dy) * w + x0 - r) as usize;
+            let (top, bottom) = (
+                &pixels[row..row + side as usize + 1],
+                &pixels[row + w as usize..row + w as usize + side as usize + 1],
+            );
+            for dx in 0..side as usize {
+                let value = weights[0] * top[dx]
+                    + weights[1] * top[dx + 1]
+                    + weights[2] * bottom[dx]
+                    + weights[3] * bottom[dx + 1];
+                visit(dy as usize * side as usize + dx, value);
+            }
+        }
+    } else {
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let (x, y) = (x0 + dx, y0 + dy);
+                let value = weights[0] * image.at(x, y)
+                    + weights[1] * image.at(x + 1, y)
+                    + weights[2] * image.at(x, y + 1)
+                    + weights[3] * image.at(x + 1, y + 1);
+                visit(((dy + r) * side + dx + r) as usize, value);
+            }
+        }
+    }
+}
+
+impl LucasKanade {
+    /// Tracks `points` (px in `from`'s image) into `to`'s image; `guesses`, when given, are
+    /// where each is expected (px), e.g. the last frame's motion carried on.
+    pub fn track(&self, from: &Pyramid, to: &Pyramid, points: &[Vec2], guesses: Option<&[Vec2]>) -> Vec<Track> {
+        points
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| self.track_point(from, to, p, guesses.and_then(|g| g.get(i).copied())))
+            .collect()
+    }
+
+    /// [`LucasKanade::track`], then each tracked point tracked back from where it went: one
+    /// that misses its start by more than [`LucasKanade::max_round_trip_px`] is
+    /// [`TrackStatus::Inconsistent`].
+    pub fn track_checked(&self, from: &Pyramid, to: &Pyramid, points: &[Vec2], guesses: Option<&[Vec2]>) -> Vec<Track> {
+        let mut forward = self.track(from, to, points, guesses);
+        for (track, &start) in forward.iter_mut().zip(points) {
+            if !track.is_tracked() {
+                continue;
+            }
+            let back = self.track_point(to, from, track.position_px, Some(start));
+            let miss = if back.is_tracked() { back.position_px.distance(start) } else { f32::INFINITY };
+            track.round_trip_px = Some(miss);
+            if miss > self.max_round_trip_px {
+                track.status = TrackStatus::Inconsistent;
+            }
+        }
+        forward
+    }
+
+    fn track_point(&self, from: &Pyramid, to: &Pyramid, start: Vec2, guess: Option<Vec2>) -> Track {
+        let untracked = |status| Track { position_px: start, status, round_trip_px: None };
+        let margin = 0.0;
+        if !from.level(0).contains(start, margin) || !start.is_finite() {
+            return untracked(TrackStatus::OutOfImage);
+        }
+        let levels = self.levels.max(1).min(from.len()).min(to.len());
+        let top = levels - 1;
+        // The motion carried down the pyramid, in the current level's pixels.
+        let mut carried = guess.map_or(Vec2::ZERO, |g| g - start) / (1u32 << top) as f32;
+        for level in (0..levels).rev() {
+            let scale = (1u32 << level) as f32;
+            let at = start / scale;
+            // A coarse level at which the window does not fit in the image is skipped: there
+            // the clamped edge would take the window's place.
+            if level > 0 && !from.level(level).contains(at, self.window_radius_px as f32) {
+                carried *= 2.0;
+                continue;
+            }
+            let template = self.template(from, level, at);
+            if level == 0 && template.min_eigenvalue < self.min_eigenvalue {
+                return untracked(TrackStatus::Flat);
+            }
+            let image = to.level(level);
+            let mut step_total = Vec2::ZERO;
+            for _ in 0..self.max_iterations {
+                let centre = at + carried + step_total;
+                let step = template.inverse_tensor * self.mismatch(&template, image, centre);
+                let next = centre + step;
+                if !next.is_finite() || !image.contains(next, -(self.window_radius_px as f32)) {
+                    // A coarse level whose window wanders off the image (its window spans
+                    // much of the image there) is left out; the finer levels go on.
+                    if level > 0 {
+                        step_total = Vec2::ZERO;
+                        break;
+                    }
+                    return untracked(if next.is_finite() { TrackStatus::OutOfImage } else { TrackStatus::Lost });
+                }
+                step_total += step;
+                if step.length() < self.epsilon_px {
+                    break;
+                }
+            }
+            carried += step_total;
+            if level > 0 {
+                carried *= 2.0;
+            }
+        }
+        let position_px = start + carried;
+        if !to.level(0).contains(position_px, margin) {
+            return Track { position_px, status: TrackStatus::OutOfImage, round_trip_px: None };
+        }
+        Track { position_px, status: TrackStatus::Tracked, round_trip_px: None }
+    }
+
+    /// The window of `from`'s level `level` about `at`: values less their mean, gradients, and
+    /// the structure tensor's inverse and smaller eigenvalue (per pixel).
+    fn template(&self, from: &Pyramid, level: usize, at: Vec2) -> Template {
+        let r = self.window_radius_px;
+        let count = (2 * r + 1) * (2 * r + 1);
+        let (mut values, mut gradients) = (vec![0.0f32; count], vec![Vec2::ZERO; count]);
+        let (gx, gy) = from.gradients(level);
+        for_window(from.level(level), at, r, |k, v| values[k] = v);
+        for_window(gx, at, r, |k, g| gradients[k].x = g);
+        for_window(gy, at, r, |k, g| gradients[k].y = g);
+        let mean = values.iter().sum::<f32>() / count as f32;
+        values.iter_mut().for_each(|v| *v -= mean);
+        let (mut xx, mut xy, mut yy) = (0.0f32, 0.0f32, 0.0f32);
+        let (mut value_gradient, mut gradient_sum) = (Vec2::ZERO, Vec2::ZERO);
+        for (g, v) in gradients.iter().zip(&values) {
+            (xx, xy, yy) = (xx + g.x * g.x, xy + g.x * g.y, yy + g.y * g.y);
+            value_gradient += *v * *g;
+            gradient_sum += *g;
+        }
+        let tensor = Mat2::from_cols(Vec2::new(xx, xy), Vec2::new(xy, yy));
+        let half_trace = 0.5 * (xx + yy);
+        let min_eigenvalue = (half_trace - (0.25 * (xx - yy).powi(2) + xy * xy).sqrt()) / count as f32;
+        let inverse_tensor = if tensor.determinant().abs() > 1e-9 { tensor.inverse() } else { Mat2::ZERO };
+        Template { values, gradients, value_gradient, gradient_sum, inverse_tensor, min_eigenvalue }
+    }
+
+    /// Σ (template − window of `image` about `centre`, each less its mean) × gradient: the
+    /// right-hand side of the Gauss–Newton step. Subtracting the means makes the step blind to
+    /// a change of brightness between the frames.
+    fn mismatch(&self, template: &Template, image: &GreyImage, centre: Vec2) -> Vec2 {
+        let (mut sum, mut weighted) = (0.0f32, Vec2::ZERO);
+        for_window(image, centre, self.window_radius_px, |k, w| {
+            sum += w;
+            weighted += w * template.gradients[k];
+        });
+        let mean = sum / template.values.len() as f32;
+        template.value_gradient - weighted + mean * template.gradient_sum
+    }
+}

@@ -1,0 +1,128 @@
+//! Pyramidal Lucas–Kanade on images whose motion is known exactly: textures drawn from a
+//! formula at moved coordinates.
+
+use flow::{GreyImage, LucasKanade, Pyramid, TrackStatus};
+use glam::{Mat2, Vec2};
+
+const SIZE: [usize; 2] = [320, 240];
+
+/// A smooth texture: a sum of plane waves of wavelengths 7–45 px in several directions.
+fn texture(p: Vec2) -> f32 {
+    let waves =
+        [(7.0, 0.3, 0.1), (11.0, 1.9, 2.0), (17.0, 0.9, 4.1), (23.0, 2.6, 1.2), (31.0, 1.4, 5.0), (45.0, 0.1, 3.3)];
+    128.0
+        + waves
+            .iter()
+            .map(|&(wavelength, angle, phase): &(f32, f32, f32)| {
+                let k = std::f32::consts::TAU / wavelength * Vec2::new(angle.cos(), angle.sin());
+                18.0 * (k.dot(p) + phase).sin()
+            })
+            .sum::<f32>()
+}
+
+/// The image whose pixel at q shows the texture at `source(q)`.
+fn image(source: impl Fn(Vec2) -> f32) -> GreyImage {
+    let [w, h] = SIZE;
+    let pixels = (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).map(|(x, y)| source(Vec2::new(x as f32, y as f32)));
+    GreyImage::new(w, h, pixels.collect()).unwrap()
+}
+
+fn pyramid(image: GreyImage) -> Pyramid {
+    Pyramid::new(image, 4)
+}
+
+/// A grid of points well inside the image.
+fn grid() -> Vec<Vec2> {
+    (0..6).flat_map(|j| (0..8).map(move |i| Vec2::new(40.0 + 34.0 * i as f32, 40.0 + 32.0 * j as f32))).collect()
+}
+
+/// The worst distance between each point's track and where `motion` takes it (px), with
+/// every point tracked.
+fn worst_error(tracker: &LucasKanade, motion: impl Fn(Vec2) -> Vec2, second: GreyImage) -> f32 {
+    let (first, second) = (pyramid(image(texture)), pyramid(second));
+    let points = grid();
+    let tracks = tracker.track_checked(&first, &second, &points, None);
+    tracks
+        .iter()
+        .zip(&points)
+        .map(|(t, &p)| {
+            assert_eq!(t.status, TrackStatus::Tracked, "the point at {p}");
+            t.position_px.distance(motion(p))
+        })
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn a_subpixel_shift_is_recovered_within_a_twentieth_of_a_pixel() {
+    let shift = Vec2::new(3.3, -1.7);
+    let worst = worst_error(&LucasKanade::default(), |p| p + shift, image(|q| texture(q - shift)));
+    assert!(worst < 0.05, "{worst} px");
+}
+
+#[test]
+fn a_large_motion_is_recovered_through_the_pyramid_and_not_without_it() {
+    let shift = Vec2::new(14.0, 9.0);
+    let second = || image(|q| texture(q - shift));
+    let worst = worst_error(&LucasKanade::default(), |p| p + shift, second());
+    assert!(worst < 0.1, "{worst} px");
+    let flat = LucasKanade { levels: 1, ..LucasKanade::default() };
+    let tracks = flat.track(&pyramid(image(texture)), &pyramid(second()), &grid(), None);
+    let wrong = tracks.iter().zip(grid()).filter(|(t, p)| !t.is_tracked() || t.position_px.distance(*p + shift) > 1.0);
+    assert!(wrong.count() > grid().len() / 2, "one level should not reach a 17 px motion");
+}
+
+#[test]
+fn a_turn_and_a_zoom_are_followed_within_a_third_of_a_pixel() {
+    // The second image shows the texture turned by 3° and zoomed by 4 % about its centre.
+    let centre = Vec2::new(160.0, 120.0);
+    let map = Mat2::from_angle(3f32.to_radians()) * 1.04;
+    let inverse = map.inverse();
+    let worst = worst_error(
+        &LucasKanade::default(),
+        |p| centre + map * (p - centre),
+        image(|q| texture(centre + inverse * (q - centre))),
+    );
+    // The windows move as squares: at a window's corner the zoom and turn move the texture
+    // half a pixel more than at its centre.
+    assert!(worst < 0.3, "{worst} px");
+}
+
+#[test]
+fn a_change_of_brightness_does_not_move_the_points() {
+    let shift = Vec2::new(1.5, 2.5);
+    let worst = worst_error(&LucasKanade::default(), |p| p + shift, image(|q| 25.0 + texture(q - shift)));
+    assert!(worst < 0.05, "{worst} px");
+}
+
+#[test]
+fn points_under_a_hand_that_covers_the_second_frame_are_flagged_not_trusted() {
+    // A flat patch covers the left third of the second frame; elsewhere the texture moved.
+    // Points near its edge may be flagged too: the coarsest level's window (8 × 15 px) sees it.
+    let shift = Vec2::new(2.0, 1.0);
+    let covered = |q: Vec2| q.x < 110.0;
+    let second = image(|q| if covered(q) { 60.0 } else { texture(q - shift) });
+    let points = grid();
+    let tracks = LucasKanade::default().track_checked(&pyramid(image(texture)), &pyramid(second), &points, None);
+    for (track, &p) in tracks.iter().zip(&points) {
+        if p.x < 90.0 {
+            assert!(!track.is_tracked(), "the covered point at {p} is flagged: {track:?}");
+        } else if p.x > 110.0 + 8.0 * 8.0 {
+            assert!(track.is_tracked() && track.position_px.distance(p + shift) < 0.1, "{p}: {track:?}");
+        }
+    }
+}
+
+#[test]
+fn a_flat_window_and_a_point_outside_the_image_are_not_tracked() {
+    let flat = Pyramid::new(GreyImage::new(64, 64, vec![100.0; 64 * 64]).unwrap(), 3);
+    let tracks = LucasKanade::default().track(&flat, &flat, &[Vec2::new(32.0, 32.0), Vec2::new(-5.0, 10.0)], None);
+    assert_eq!(tracks[0].status, TrackStatus::Flat);
+    assert_eq!(tracks[1].status, TrackStatus::OutOfImage);
+    assert_eq!(tracks[1].position_px, Vec2::new(-5.0, 10.0));
+}
+
+#[test]
+fn a_buffer_of_the_wrong_length_is_refused_saying_what_it_needs() {
+    let error = GreyImage::from_rgb(4, 3, &[0; 35]).unwrap_err().to_string();
+    assert_eq!(error, "an image of 4×3 px needs 36 values, got 35");
+}
