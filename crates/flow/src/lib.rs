@@ -5,10 +5,13 @@
 //! pyramidal Lucas–Kanade: at each level, from the coarsest, Gauss–Newton steps on the
 //! window's brightness difference, the gradient taken in the first image), and
 //! [`LucasKanade::track_checked`] tracks them back again, flagging a point whose round trip
-//! misses its start (occlusion, a surface that changed, a wrong match).
+//! misses its start (occlusion, a surface that changed, a wrong match). [`AnchoredTracker`]
+//! follows a neutral frame's points through a sequence without drift.
 
+mod anchored;
 mod image;
 mod lucas_kanade;
 
+pub use anchored::AnchoredTracker;
 pub use image::{GreyImage, ImageError, Pyramid};
 pub use lucas_kanade::{LucasKanade, Track, TrackStatus};

@@ -126,3 +126,71 @@ fn a_buffer_of_the_wrong_length_is_refused_saying_what_it_needs() {
     let error = GreyImage::from_rgb(4, 3, &[0; 35]).unwrap_err().to_string();
     assert_eq!(error, "an image of 4×3 px needs 36 values, got 35");
 }
+
+/// The texture moved by `shift` (px), with sensor noise (uniform, ±`noise` grey levels) that
+/// differs from frame to frame (`seed`).
+fn shifted(shift: Vec2, noise: f32, seed: u32) -> GreyImage {
+    let hash = |q: Vec2| {
+        let mut h = (q.x as u32).wrapping_mul(73_856_093)
+            ^ (q.y as u32).wrapping_mul(19_349_663)
+            ^ seed.wrapping_mul(83_492_791);
+        h ^= h >> 13;
+        h = h.wrapping_mul(0x5bd1_e995);
+        h ^= h >> 15;
+        (h & 0xffff) as f32 / 65_535.0 * 2.0 - 1.0
+    };
+    image(|q| texture(q - shift) + noise * hash(q))
+}
+
+/// Over 60 noisy frames (±8 grey levels) the texture wanders 30 px in steps of a fraction of
+/// a pixel to two pixels, and a flat patch covers its left third in frames 20–25: while it is
+/// covered the points under it are flagged, and afterwards the anchored tracker finds them
+/// again; its error does not grow with the frames (the mean after 59 frames is within
+/// 0.03 px of the first frame's, and under 0.1 px).
+#[test]
+fn points_followed_through_a_sequence_against_the_neutral_frame_do_not_drift_and_come_back() {
+    use flow::AnchoredTracker;
+    let path = |k: usize| {
+        let t = k as f32 / 59.0;
+        Vec2::new(30.0 * t + 1.3 * (9.0 * t).sin(), 12.0 * (3.0 * t).sin())
+    };
+    let covered = |k: usize| (20..=25).contains(&k);
+    let frame = |k: usize| {
+        let noisy = shifted(path(k), 8.0, k as u32);
+        if !covered(k) {
+            return noisy;
+        }
+        let [w, h] = SIZE;
+        let pixels = (0..w * h).map(|i| if i % w < 110 { 60.0 } else { noisy.pixels()[i] });
+        GreyImage::new(w, h, pixels.collect()).unwrap()
+    };
+    let points = grid();
+    let mut tracker = AnchoredTracker::new(LucasKanade::default(), frame(0), points.clone());
+    let mean_error = |tracks: &[flow::Track], k: usize| {
+        let truth = points.iter().map(|&p| p + path(k) - path(0));
+        tracks.iter().zip(truth).map(|(t, p)| t.position_px.distance(p)).sum::<f32>() / points.len() as f32
+    };
+    let mut first = 0.0;
+    for k in 1..60 {
+        let tracks = tracker.track(frame(k));
+        if covered(k) {
+            let under: Vec<&flow::Track> = tracks
+                .iter()
+                .zip(&points)
+                .filter(|(_, p)| p.x + path(k).x - path(0).x < 90.0)
+                .map(|(t, _)| t)
+                .collect();
+            assert!(under.iter().all(|t| !t.is_tracked()), "frame {k}: a covered point is trusted");
+            continue;
+        }
+        assert!(tracks.iter().all(|t| t.is_tracked()), "frame {k}: every point is tracked");
+        let error = mean_error(&tracks, k);
+        if k == 1 {
+            first = error;
+        }
+        if k == 59 {
+            println!("mean error: frame 1 {first:.3} px, frame 59 {error:.3} px");
+            assert!(error < 0.1 && error < first + 0.03, "{error} after {first}");
+        }
+    }
+}
