@@ -462,6 +462,29 @@ fn a_focal_length_needs_the_principal_point_and_is_reported() {
 }
 
 #[test]
+fn frames_followed_by_flow_need_the_neutral_frames_points_inside_it() {
+    let dir = scratch("flow");
+    std::fs::create_dir_all(dir.join("frames")).unwrap();
+    for k in 0..2 {
+        image::RgbImage::from_pixel(64, 48, image::Rgb([200, 160, 140]))
+            .save(dir.join(format!("frames/f{k}.png")))
+            .unwrap();
+    }
+    std::fs::write(dir.join("neutral.csv"), "frame,index,x,y\n0,1,30,20\n0,4,100,10\n").unwrap();
+    std::fs::write(dir.join("later.csv"), "frame,index,x,y\n3,1,30,20\n").unwrap();
+    let (ok, code, stderr) = estimate_in(&dir, &["frames", "--tracks", "neutral.csv", "--out", "out"]);
+    assert!(!ok && code == Some(1) && stderr.contains("--flow"), "{stderr}");
+    let (ok, code, stderr) = estimate_in(&dir, &["frames", "--flow", "--out", "out"]);
+    assert!(!ok && code == Some(2) && stderr.contains("--tracks"), "{stderr}");
+    let (ok, _, stderr) = estimate_in(&dir, &["frames", "--flow", "--tracks", "later.csv", "--out", "out"]);
+    assert!(!ok && stderr.contains("later.csv: no rows of the neutral frame 0"), "{stderr}");
+    let (ok, _, stderr) = estimate_in(&dir, &["frames", "--flow", "--tracks", "neutral.csv", "--out", "out"]);
+    assert!(!ok, "{stderr}");
+    assert!(stderr.contains("vertex 4 at (100.0, 10.0) px is outside the frame (64×48 px)"), "{stderr}");
+    assert!(!dir.join("out").exists());
+}
+
+#[test]
 fn a_run_without_a_gpu_prints_no_error_before_it_starts() {
     if gpu::has_gpu_device_node() {
         eprintln!("notice: this machine has a GPU device node; the adapter probe may print what its driver prints");

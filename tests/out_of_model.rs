@@ -120,6 +120,52 @@ fn with_the_focal_length_given_a_turning_heads_smile_is_regenerated_nearer_the_t
 }
 
 #[test]
+fn frames_without_markers_followed_by_flow_regenerate_a_smile_nearer_the_truth_than_no_motion() {
+    // Measured: the points followed 0.46 px from the truth, the regenerated face 1.66 px
+    // against no motion's 2.28 (given every point exactly: 0.89).
+    let (model, test) = setup();
+    let happiness = EXPRESSIONS.iter().find(|e| e.name == "happiness").unwrap();
+    let truth = test.ramp(happiness).unwrap();
+    let texture = muscle_face::out_of_model::skin_texture(model.camera.width_px(), model.camera.height_px());
+    let mut renderer = render::Renderer::new(gpu::Backend::Cpu);
+    let images = muscle_face::out_of_model::textured_frames(
+        test,
+        happiness,
+        &model.face.tissue.surface.triangles,
+        &texture,
+        &mut renderer,
+    )
+    .unwrap();
+    let neutral = (0u32..).zip(&truth[0]).filter_map(|(v, p)| Some((v, p.as_ref()?.to_array()))).collect();
+    let read = ReadOptions { flow_neutral_points: Some(neutral), ..ReadOptions::default() };
+    let input = Input::Images { name: "happiness, textured".into(), frames: images.into_iter().enumerate().collect() };
+    let estimation =
+        Estimation::open(model.clone(), input, &read, &EstimateParams::default(), gpu::Backend::Cpu).unwrap();
+    let estimated = estimation.collect(&mut Silent).unwrap();
+    assert_eq!(estimated.frames.len(), RAMP_FRAMES);
+    let (mut followed, mut count) = (0.0, 0);
+    for frame in &estimated.frames {
+        for (&v, p) in &frame.points.points_px {
+            followed += Vec2::from(*p).distance(truth[frame.points.frame][v as usize].unwrap());
+            count += 1;
+        }
+    }
+    let followed = followed / count as f32;
+    let mean = |score: &dyn Fn(usize, &[Option<Vec2>]) -> f32| {
+        estimated.frames.iter().map(|f| score(f.points.frame, &f.result.regenerated_px)).sum::<f32>()
+            / RAMP_FRAMES as f32
+    };
+    let regenerated = mean(&|k, r| mean_distance_px(r, &truth[k]).unwrap());
+    let no_motion = mean(&|k, _| mean_distance_px(&truth[0], &truth[k]).unwrap());
+    println!(
+        "followed {followed:.2} px ({count} point-frames), regenerated {regenerated:.2} px, no motion {no_motion:.2} px"
+    );
+    assert!(followed < 0.6, "{followed}");
+    assert!(count > RAMP_FRAMES * 468 * 8 / 10, "{count} point-frames followed");
+    assert!(regenerated < 0.85 * no_motion, "{regenerated} against {no_motion}");
+}
+
+#[test]
 fn points_in_memory_of_a_vertex_the_face_lacks_are_refused_naming_the_frame() {
     let (model, _) = setup();
     let frames = vec![FramePoints { frame: 0, points_px: [(9999, [1.0, 2.0])].into(), missing_reason: None }];

@@ -14,7 +14,7 @@
 //! image input `frames/` (regenerated face textured with the neutral frame, and side by side
 //! with the input). Everything is written to a temporary folder first and renamed into place.
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use clap::Parser;
 use muscle_face::estimate::{EstimateParams, OneEuroParams};
 use muscle_face::pipeline::folder::{self, OutputOptions};
@@ -36,9 +36,17 @@ use std::time::Instant;
 struct Args {
     /// A folder or glob of PNG/JPEG frames with markers.
     frames: Option<String>,
-    /// 2D tracks CSV (`frame,index,x,y`) instead of images.
-    #[arg(long, conflicts_with_all = ["frames", "openface"])]
+    /// 2D tracks CSV (`frame,index,x,y`) instead of images (with --flow: the neutral frame's
+    /// points for FRAMES).
+    #[arg(long, conflicts_with = "openface")]
     tracks: Option<PathBuf>,
+    /// FRAMES have no markers: follow the neutral frame's points through them by optical flow
+    /// (pyramidal Lucas–Kanade, each frame registered to the neutral frame). The neutral
+    /// frame's points are --tracks' rows of that frame (e.g. one frame of MediaPipe's
+    /// landmarks); its other frames are ignored. A point the flow cannot follow is left out
+    /// of its frame.
+    #[arg(long, requires_all = ["frames", "tracks"])]
+    flow: bool,
     /// OpenFace 2.0 CSV instead of images.
     #[arg(long, conflicts_with_all = ["frames", "tracks"])]
     openface: Option<PathBuf>,
@@ -234,7 +242,20 @@ fn run() -> Result<()> {
 fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
     let started = Instant::now();
     let model = muscle_face::default_model()?;
-    let input = if let Some(path) = &args.tracks {
+    if args.frames.is_some() && args.tracks.is_some() && !args.flow {
+        bail!(
+            "give one input: FRAMES or --tracks (both together with --flow: frames without markers, the neutral frame's points from the tracks)"
+        );
+    }
+    let flow_neutral_points = match (&args.tracks, args.flow) {
+        (Some(path), true) => {
+            Some(neutral_points(path, args.neutral, args.max_gap, model.face.tissue.surface_count())?)
+        }
+        _ => None,
+    };
+    let input = if let (Some(frames), true) = (&args.frames, args.flow) {
+        Input::Frames(frames.clone())
+    } else if let Some(path) = &args.tracks {
         Input::Tracks(path.clone())
     } else if let Some(path) = &args.openface {
         Input::OpenFace(path.clone())
@@ -252,6 +273,7 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         skip_bad_frames: args.skip_bad_frames,
         keep_images: !args.no_frames,
         marker_swaps: args.swap_markers.clone(),
+        flow_neutral_points,
     };
     let params = EstimateParams {
         neutral_frame: args.neutral,
@@ -330,4 +352,27 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         summary.out_dir.display()
     );
     Ok(())
+}
+
+/// The points of frame `neutral` in the tracks file at `path`.
+fn neutral_points(
+    path: &std::path::Path,
+    neutral: usize,
+    max_gap_frames: usize,
+    vertex_count: usize,
+) -> Result<std::collections::BTreeMap<u32, [f32; 2]>> {
+    let limits = tracks::ReadLimits { max_gap_frames, ..tracks::ReadLimits::new(vertex_count) };
+    let mut reader = tracks::TracksReader::open(path, limits)?;
+    while let Some(frame) = reader.next_frame()? {
+        if frame.frame == neutral {
+            if frame.points_px.is_empty() {
+                bail!("{}: the neutral frame {neutral} has no points", path.display());
+            }
+            return Ok(frame.points_px);
+        }
+        if frame.frame > neutral {
+            break;
+        }
+    }
+    bail!("{}: no rows of the neutral frame {neutral} (give it with --neutral)", path.display())
 }

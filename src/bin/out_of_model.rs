@@ -175,6 +175,63 @@ fn main() -> Result<()> {
     }
     println!();
     println!(
+        "Frames without markers: the same ramps rendered with a skin texture stuck to the skin, the neutral frame's 468 points given, the others followed by optical flow (`ReadOptions::flow_neutral_points`):"
+    );
+    println!();
+    println!(
+        "| expression | points followed, mean px from the truth | points left out | regenerated, mean px (all 468) | no motion | head only | ratio to no motion |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    let texture = muscle_face::out_of_model::skin_texture(model.camera.width_px(), model.camera.height_px());
+    let mut flow_totals = [0.0f32; 3];
+    for expression in EXPRESSIONS {
+        let truth = test.ramp(expression)?;
+        let images = muscle_face::out_of_model::textured_frames(
+            &test,
+            expression,
+            &model.face.tissue.surface.triangles,
+            &texture,
+            &mut renderer,
+        )?;
+        let neutral: std::collections::BTreeMap<u32, [f32; 2]> =
+            (0u32..).zip(&truth[0]).filter_map(|(v, p)| Some((v, p.as_ref()?.to_array()))).collect();
+        let read = ReadOptions { flow_neutral_points: Some(neutral), ..ReadOptions::default() };
+        let frames = images.into_iter().enumerate().collect();
+        let input = Input::Images { name: format!("{} (textured frames)", expression.name), frames };
+        let estimation = Estimation::open(model.clone(), input, &read, &EstimateParams::default(), backend)?;
+        let Estimated { frames, .. } = estimation.collect(&mut Silent)?;
+        let (mut followed, mut count, mut left_out) = (0.0f32, 0usize, 0usize);
+        for frame in &frames {
+            let k = frame.points.frame;
+            for (v, seen) in &truth[k].iter().enumerate().collect::<Vec<_>>() {
+                let Some(seen) = seen else { continue };
+                match frame.points.points_px.get(&(*v as u32)) {
+                    Some(p) => {
+                        followed += Vec2::from(*p).distance(*seen);
+                        count += 1;
+                    }
+                    None => left_out += 1,
+                }
+            }
+        }
+        let followed = followed / count.max(1) as f32;
+        let [regenerated, no_motion, head] = scores(&frames, &truth)?;
+        for (total, value) in flow_totals.iter_mut().zip([followed, regenerated, no_motion]) {
+            *total += value / EXPRESSIONS.len() as f32;
+        }
+        println!(
+            "| {} | {followed:.2} | {left_out} | {regenerated:.2} | {no_motion:.2} | {head:.2} | {:.2} |",
+            expression.name,
+            regenerated / no_motion
+        );
+    }
+    let [followed, regenerated, no_motion] = flow_totals;
+    println!(
+        "| **mean** | {followed:.2} | | **{regenerated:.2}** | {no_motion:.2} | | **{:.2}** |",
+        regenerated / no_motion
+    );
+    println!();
+    println!(
         "Action units at the full frame, given every point (intensity 0–5; listed from 1; the truth is each at 1 on py-feat's scale):"
     );
     println!();

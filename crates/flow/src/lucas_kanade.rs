@@ -52,7 +52,11 @@ pub struct LucasKanade {
     /// The smaller eigenvalue of a window's structure tensor over its pixel count, below
     /// which the point is [`TrackStatus::Flat`] (grey levels² per px²).
     pub min_eigenvalue: f32,
-    /// The largest round-trip error [`LucasKanade::track_checked`] accepts (px).
+    /// The largest round-trip error [`LucasKanade::track_checked`] accepts (px). Measured on
+    /// textured faces making expressions their model did not make (`out_of_model`'s
+    /// markerless block): 0.5 px left 15 % of the point-frames out and the regenerated face
+    /// was 0.67 of no motion's error from the truth, 1 px 10.5 % and 0.57, 2 px 0.54 (the
+    /// points followed 0.63, 0.70 and 0.76 px from the truth).
     pub max_round_trip_px: f32,
 }
 
@@ -64,7 +68,7 @@ impl Default for LucasKanade {
             max_iterations: 20,
             epsilon_px: 0.01,
             min_eigenvalue: 1.0,
-            max_round_trip_px: 0.5,
+            max_round_trip_px: 1.0,
         }
     }
 }

@@ -519,3 +519,56 @@ pub fn associate_neutral(
         quality.markers_px.iter().map(|&(id, position_px)| markers::ExpectedMarker { id, position_px }).collect();
     Ok((markers, quality))
 }
+
+/// Frames without markers, their points followed by optical flow from the neutral frame's
+/// points (given, e.g. one frame of a landmark track), through a [`flow::AnchoredTracker`]: each
+/// frame's points registered to the neutral frame's own windows, so they do not drift; a point
+/// the flow cannot follow (covered, turned away, a window that no longer matches) is left out
+/// of its frame.
+#[derive(Debug)]
+pub struct FlowTracking {
+    /// The neutral frame's points (px of the input frame), by vertex.
+    neutral_px: Vec<(u32, Vec2)>,
+    tracker: Option<flow::AnchoredTracker>,
+    /// Points left out of the last frame.
+    pub flagged: usize,
+}
+
+impl FlowTracking {
+    /// Follows `neutral_px` (px of the input frame, by vertex) from the neutral frame on.
+    pub fn new(neutral_px: &std::collections::BTreeMap<u32, [f32; 2]>) -> Self {
+        Self { neutral_px: neutral_px.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect(), tracker: None, flagged: 0 }
+    }
+
+    /// The points of the next frame at its working size (px of `frame`), by vertex; the
+    /// first call takes the neutral frame and gives its points back, refusing one outside it.
+    pub fn track(&mut self, frame: &WorkingFrame) -> Result<std::collections::BTreeMap<u32, [f32; 2]>> {
+        let (w, h) = (frame.image.width() as usize, frame.image.height() as usize);
+        let grey = flow::GreyImage::from_rgb(w, h, frame.image.as_raw())?;
+        // The flow's pixel centres are at whole coordinates, the points' at half ones.
+        let half = Vec2::splat(0.5);
+        let Some(tracker) = &mut self.tracker else {
+            let points: Vec<Vec2> = self.neutral_px.iter().map(|(_, p)| *p * frame.scale - half).collect();
+            if let Some(((v, p), _)) = self.neutral_px.iter().zip(&points).find(|(_, q)| !grey.contains(**q, 0.0)) {
+                bail!(
+                    "the neutral frame's point of vertex {v} at ({:.1}, {:.1}) px is outside the frame ({}×{} px)",
+                    p.x,
+                    p.y,
+                    (w as f32 / frame.scale).round(),
+                    (h as f32 / frame.scale).round()
+                );
+            }
+            self.tracker = Some(flow::AnchoredTracker::new(flow::LucasKanade::default(), grey, points.clone()));
+            return Ok(self.neutral_px.iter().zip(points).map(|((v, _), p)| (*v, (p + half).to_array())).collect());
+        };
+        let tracks = tracker.track(grey);
+        self.flagged = tracks.iter().filter(|t| !t.is_tracked()).count();
+        Ok(self
+            .neutral_px
+            .iter()
+            .zip(tracks)
+            .filter(|(_, t)| t.is_tracked())
+            .map(|((v, _), t)| (*v, (t.position_px + half).to_array()))
+            .collect())
+    }
+}

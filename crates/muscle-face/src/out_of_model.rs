@@ -219,13 +219,79 @@ pub fn marker_frames(
             radius_px: crate::synthetic::DEFAULT_MARKER_RADIUS_PX,
         })
         .collect();
+    render_ramp(test, expression, triangles, &markers, None, renderer)
+}
+
+/// A skin-like texture of `width × height` px: a skin tone with blotches and pores at
+/// several scales (value noise of periods 3–48 px), the detail a face's skin gives optical
+/// flow to follow.
+pub fn skin_texture(width: u32, height: u32) -> image::RgbaImage {
+    let lattice = |x: i64, y: i64, octave: i64| {
+        let mut h = (x as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ (y as u64).wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
+        h ^= (octave as u64).wrapping_mul(0x1656_67b1_9e37_79f9);
+        h ^= h >> 29;
+        h = h.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        h ^= h >> 32;
+        (h & 0xffff) as f32 / 65_535.0 - 0.5
+    };
+    let noise = |x: f32, y: f32, period: f32, octave: i64| {
+        let (u, v) = (x / period, y / period);
+        let (i, j) = (u.floor(), v.floor());
+        let (fu, fv) = (u - i, v - j);
+        let (su, sv) = (fu * fu * (3.0 - 2.0 * fu), fv * fv * (3.0 - 2.0 * fv));
+        let (i, j) = (i as i64, j as i64);
+        let top = lattice(i, j, octave) * (1.0 - su) + lattice(i + 1, j, octave) * su;
+        let bottom = lattice(i, j + 1, octave) * (1.0 - su) + lattice(i + 1, j + 1, octave) * su;
+        top * (1.0 - sv) + bottom * sv
+    };
+    image::RgbaImage::from_fn(width, height, |x, y| {
+        let (x, y) = (x as f32, y as f32);
+        let detail: f32 = [(48.0, 0.5), (16.0, 0.8), (7.0, 1.0), (3.0, 0.7)]
+            .iter()
+            .enumerate()
+            .map(|(octave, &(period, weight))| weight * noise(x, y, period, octave as i64))
+            .sum();
+        let shade = 1.0 + 0.35 * detail;
+        let tone = [224.0, 172.0, 150.0].map(|c: f32| (c * shade).clamp(0.0, 255.0) as u8);
+        image::Rgba([tone[0], tone[1], tone[2], 255])
+    })
+}
+
+/// `expression`'s ramp rendered through the camera with `texture` stuck to the skin at the
+/// neutral frame (each vertex takes the texture's pixel where the neutral frame shows it), so
+/// the texture moves with the skin: frames without markers of a face the model did not make,
+/// whose every point's motion is known.
+pub fn textured_frames(
+    test: &OutOfModel,
+    expression: &AuExpression,
+    triangles: &[[u32; 3]],
+    texture: &image::RgbaImage,
+    renderer: &mut render::Renderer,
+) -> Result<Vec<image::RgbImage>> {
+    let neutral = test.face_px(&[])?;
+    let texcoords_px: Vec<[f32; 2]> = neutral.iter().map(|p| p.map_or([0.0, 0.0], |p| p.to_array())).collect();
+    let view = render::RgbaView { width: texture.width(), height: texture.height(), rgba: texture.as_raw() };
+    let skin = render::SceneTexture { image: view, texcoords_px: &texcoords_px };
+    render_ramp(test, expression, triangles, &[], Some(skin), renderer)
+}
+
+/// `expression`'s ramp rendered with `markers` and `texture`.
+fn render_ramp(
+    test: &OutOfModel,
+    expression: &AuExpression,
+    triangles: &[[u32; 3]],
+    markers: &[render::Marker],
+    texture: Option<render::SceneTexture<'_>>,
+    renderer: &mut render::Renderer,
+) -> Result<Vec<image::RgbImage>> {
     (0..RAMP_FRAMES)
         .map(|k| {
             let t = k as f32 / (RAMP_FRAMES - 1) as f32;
             let aus: Vec<(&str, f32)> = expression.aus.iter().map(|&(au, full)| (au, t * full)).collect();
             let face_cm = test.face_cm(&aus)?;
             let mut scene = render::Scene::new(&face_cm, triangles);
-            scene.markers = &markers;
+            scene.markers = markers;
+            scene.texture = texture;
             let rendered = renderer.render(&test.camera, &scene)?;
             let rgb: Vec<u8> = rendered.rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
             image::RgbImage::from_raw(rendered.width, rendered.height, rgb)

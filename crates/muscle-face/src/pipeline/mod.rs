@@ -14,7 +14,7 @@ use crate::estimate::{EstimateParams, FrameInput, FrameResult, Model, Sequence};
 use crate::frames::{self, MarkerTracking, WorkingFrame};
 use crate::tracks::{self, FramePoints, ReadLimits, TracksReader};
 use anyhow::{Context, Result, bail};
-use std::collections::VecDeque;
+use std::collections::{BTreeMap, VecDeque};
 use std::path::{Path, PathBuf};
 
 /// Where the frames come from.
@@ -62,6 +62,9 @@ pub struct ReadOptions {
     pub keep_images: bool,
     /// Corrections of the neutral frame's marker matching (marker input), in order.
     pub marker_swaps: Vec<frames::MarkerSwap>,
+    /// Image frames without markers: the neutral frame's points (px, by vertex), followed
+    /// through the frames by optical flow ([`frames::FlowTracking`]).
+    pub flow_neutral_points: Option<BTreeMap<u32, [f32; 2]>>,
 }
 
 impl Default for ReadOptions {
@@ -73,6 +76,7 @@ impl Default for ReadOptions {
             skip_bad_frames: false,
             keep_images: false,
             marker_swaps: Vec::new(),
+            flow_neutral_points: None,
         }
     }
 }
@@ -146,14 +150,23 @@ pub struct EstimatedFrame {
     pub result: FrameResult,
 }
 
-/// Marker frames, from disk or memory, tracked from the neutral frame on.
+/// How the points of image frames are found.
+#[derive(Debug)]
+enum ImageTracking {
+    /// Markers on the feature points.
+    Markers(Box<MarkerTracking>),
+    /// The neutral frame's points followed by optical flow.
+    Flow(Box<frames::FlowTracking>),
+}
+
+/// Image frames, from disk or memory, their points tracked from the neutral frame on.
 #[derive(Debug)]
 struct MarkerSource {
     frames: MarkerFrames,
     /// Frames still to read.
     left: usize,
     size: Option<(u32, u32)>,
-    tracking: MarkerTracking,
+    tracking: ImageTracking,
     skip_bad_frames: bool,
     skipped: Vec<String>,
     /// The last frame read at its working size.
@@ -167,7 +180,7 @@ enum MarkerFrames {
 }
 
 impl MarkerSource {
-    fn new(frames: MarkerFrames, tracking: MarkerTracking, skip_bad_frames: bool) -> Self {
+    fn new(frames: MarkerFrames, tracking: ImageTracking, skip_bad_frames: bool) -> Self {
         let left = match &frames {
             MarkerFrames::Files { paths, .. } => paths.len(),
             MarkerFrames::Memory(images) => images.len(),
@@ -222,11 +235,17 @@ impl MarkerSource {
         let working = WorkingFrame::new(image);
         let image = &working.image;
         let view = markers::RgbView::new(image.width() as usize, image.height() as usize, image.as_raw())?;
-        let neutral = self.tracking.neutral_match.is_none();
-        let tracked = self.tracking.track(view).with_context(|| name)?;
-        if neutral && let Some(matching) = &mut self.tracking.neutral_match {
-            matching.scale(1.0 / working.scale);
-        }
+        let tracked = match &mut self.tracking {
+            ImageTracking::Markers(tracking) => {
+                let neutral = tracking.neutral_match.is_none();
+                let tracked = tracking.track(view).with_context(|| name)?;
+                if neutral && let Some(matching) = &mut tracking.neutral_match {
+                    matching.scale(1.0 / working.scale);
+                }
+                tracked
+            }
+            ImageTracking::Flow(tracking) => tracking.track(&working).with_context(|| name)?,
+        };
         let points_px = tracked.into_iter().map(|(v, p)| (v, p.map(|c| c / working.scale))).collect();
         self.current = Some(working);
         Ok(Some(FramePoints { frame: k, points_px, missing_reason: None }))
@@ -321,7 +340,12 @@ impl Estimation {
             ..ReadLimits::new(model.face.tissue.surface_count())
         };
         let markers = |frames: MarkerFrames| {
-            let tracking = MarkerTracking::new(&model, params).with_swaps(read.marker_swaps.clone());
+            let tracking = match &read.flow_neutral_points {
+                Some(points) => ImageTracking::Flow(Box::new(frames::FlowTracking::new(points))),
+                None => ImageTracking::Markers(Box::new(
+                    MarkerTracking::new(&model, params).with_swaps(read.marker_swaps.clone()),
+                )),
+            };
             Source::Markers(Box::new(MarkerSource::new(frames, tracking, read.skip_bad_frames)))
         };
         let (mut source, info) = match input {
@@ -472,7 +496,10 @@ impl Estimation {
     /// the input frame's pixels.
     pub fn neutral_match(&self) -> Option<&frames::NeutralMatch> {
         match &self.source {
-            Source::Markers(source) => source.tracking.neutral_match.as_ref(),
+            Source::Markers(source) => match &source.tracking {
+                ImageTracking::Markers(tracking) => tracking.neutral_match.as_ref(),
+                ImageTracking::Flow(_) => None,
+            },
             _ => None,
         }
     }
@@ -480,7 +507,10 @@ impl Estimation {
     /// How often the markers were matched again after being lost.
     pub fn marker_reacquisitions(&self) -> usize {
         match &self.source {
-            Source::Markers(source) => source.tracking.reacquisitions,
+            Source::Markers(source) => match &source.tracking {
+                ImageTracking::Markers(tracking) => tracking.reacquisitions,
+                ImageTracking::Flow(_) => 0,
+            },
             _ => 0,
         }
     }
