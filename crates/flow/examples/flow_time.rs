@@ -1,5 +1,6 @@
-//! Times the flow on textured 640 × 480 frames (one core): building a frame's pyramid,
-//! tracking 468 points, and tracking them there and back (the checked track), as a table.
+//! Times the flow on textured 640 × 480 frames, over the threads: building a frame's
+//! pyramid, tracking 468 points, and tracking them there and back (the checked track), as a
+//! table.
 //!
 //! `cargo run --release -p flow --example flow_time`
 
@@ -60,7 +61,7 @@ fn main() {
     });
     let tracks = tracker.track_checked(&a, &b, &points, None);
     let error = tracks.iter().zip(&points).map(|(t, p)| t.position_px.distance(*p + shift)).sum::<f32>() / 468.0;
-    println!("| 640 × 480, one core | median ms | fastest ms |");
+    println!("| 640 × 480, {} threads | median ms | fastest ms |", rayon::current_num_threads());
     println!("|---|---|---|");
     println!("| pyramid of a frame ({} levels) | {:.2} | {:.2} |", tracker.levels, pyramid.0, pyramid.1);
     println!("| 468 points tracked | {:.2} | {:.2} |", forward.0, forward.1);

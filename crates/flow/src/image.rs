@@ -1,6 +1,7 @@
 //! Grey images and their pyramids.
 
 use glam::Vec2;
+use rayon::prelude::*;
 
 /// A grey image: `width × height` luminance values (0–255), row by row, pixel centres at
 /// integer coordinates.
@@ -96,15 +97,15 @@ impl GreyImage {
         let (w, h) = (self.width, self.height);
         let p = &self.pixels;
         let (mut gx, mut gy) = (vec![0.0f32; w * h], vec![0.0f32; w * h]);
-        for y in 0..h {
+        gx.par_chunks_mut(w).zip(gy.par_chunks_mut(w)).enumerate().for_each(|(y, (gx, gy))| {
             let row = y * w;
             let (up, down) = (y.saturating_sub(1) * w, (y + 1).min(h - 1) * w);
             for x in 0..w {
                 let (left, right) = (x.saturating_sub(1), (x + 1).min(w - 1));
-                gx[row + x] = 0.5 * (p[row + right] - p[row + left]);
-                gy[row + x] = 0.5 * (p[down + x] - p[up + x]);
+                gx[x] = 0.5 * (p[row + right] - p[row + left]);
+                gy[x] = 0.5 * (p[down + x] - p[up + x]);
             }
-        }
+        });
         let image = |pixels| GreyImage { width: w, height: h, pixels };
         (image(gx), image(gy))
     }
@@ -128,19 +129,19 @@ impl GreyImage {
         let columns: Vec<[usize; 5]> =
             (0..w).map(|x| std::array::from_fn(|k| clamp(2 * x as isize + k as isize - 2, width))).collect();
         let mut across = vec![0.0f32; w * height];
-        for y in 0..height {
+        across.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
             let row = &self.pixels[y * width..(y + 1) * width];
             for (x, taps) in columns.iter().enumerate() {
-                across[y * w + x] = (0..5).map(|k| TAPS[k] * row[taps[k]]).sum();
+                out[x] = (0..5).map(|k| TAPS[k] * row[taps[k]]).sum();
             }
-        }
+        });
         let mut pixels = vec![0.0f32; w * h];
-        for y in 0..h {
+        pixels.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
             let rows: [usize; 5] = std::array::from_fn(|k| clamp(2 * y as isize + k as isize - 2, height) * w);
-            for x in 0..w {
-                pixels[y * w + x] = (0..5).map(|k| TAPS[k] * across[rows[k] + x]).sum();
+            for (x, value) in out.iter_mut().enumerate() {
+                *value = (0..5).map(|k| TAPS[k] * across[rows[k] + x]).sum();
             }
-        }
+        });
         Self { width: w, height: h, pixels }
     }
 }

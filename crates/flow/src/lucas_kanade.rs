@@ -2,6 +2,7 @@
 
 use crate::image::{GreyImage, Pyramid};
 use glam::{Mat2, Vec2};
+use rayon::prelude::*;
 
 /// What became of a tracked point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -129,11 +130,11 @@ fn for_window(image: &GreyImage, centre: Vec2, r: usize, mut visit: impl FnMut(u
 }
 
 impl LucasKanade {
-    /// Tracks `points` (px in `from`'s image) into `to`'s image; `guesses`, when given, are
-    /// where each is expected (px), e.g. the last frame's motion carried on.
+    /// Tracks `points` (px in `from`'s image) into `to`'s image, over the threads; `guesses`,
+    /// when given, are where each is expected (px), e.g. the last frame's motion carried on.
     pub fn track(&self, from: &Pyramid, to: &Pyramid, points: &[Vec2], guesses: Option<&[Vec2]>) -> Vec<Track> {
         points
-            .iter()
+            .par_iter()
             .enumerate()
             .map(|(i, &p)| self.track_point(from, to, p, guesses.and_then(|g| g.get(i).copied())))
             .collect()
@@ -144,17 +145,14 @@ impl LucasKanade {
     /// [`TrackStatus::Inconsistent`].
     pub fn track_checked(&self, from: &Pyramid, to: &Pyramid, points: &[Vec2], guesses: Option<&[Vec2]>) -> Vec<Track> {
         let mut forward = self.track(from, to, points, guesses);
-        for (track, &start) in forward.iter_mut().zip(points) {
-            if !track.is_tracked() {
-                continue;
-            }
+        forward.par_iter_mut().zip(points).filter(|(track, _)| track.is_tracked()).for_each(|(track, &start)| {
             let back = self.track_point(to, from, track.position_px, Some(start));
             let miss = if back.is_tracked() { back.position_px.distance(start) } else { f32::INFINITY };
             track.round_trip_px = Some(miss);
             if miss > self.max_round_trip_px {
                 track.status = TrackStatus::Inconsistent;
             }
-        }
+        });
         forward
     }
 
