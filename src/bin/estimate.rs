@@ -30,7 +30,8 @@ use std::time::Instant;
     long_about = "Estimate facial muscle contractions from a face sequence and regenerate the face.\n\n\
     Input formats:\n  FRAMES      a folder of PNG/JPEG frames (natural name order; other files ignored) or a glob, with green markers on the feature points\n  \
     --tracks    CSV with header frame,index,x,y (px, origin top-left, y down; index = mesh vertex = MediaPipe landmark)\n  \
-    --openface  OpenFace 2.0 CSV (x_0..x_67, y_0..y_67)\n\n\
+    --openface  OpenFace 2.0 CSV (x_0..x_67, y_0..y_67)\n  \
+    FRAMES --flow --tracks FILE   frames without markers, the neutral frame's points from the tracks file's rows of that frame\n\n\
     Frame 0 (or --neutral N) must show the neutral face. Without any input, the shipped real landmark track is used."
 )]
 struct Args {
