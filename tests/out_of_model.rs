@@ -136,21 +136,15 @@ fn frames_without_markers_followed_by_flow_regenerate_a_smile_nearer_the_truth_t
         &mut renderer,
     )
     .unwrap();
-    let neutral = (0u32..).zip(&truth[0]).filter_map(|(v, p)| Some((v, p.as_ref()?.to_array()))).collect();
+    let neutral = muscle_face::out_of_model::as_points(&truth[..1], |_| true).remove(0).points_px;
     let read = ReadOptions { flow_neutral_points: Some(neutral), ..ReadOptions::default() };
     let input = Input::Images { name: "happiness, textured".into(), frames: images.into_iter().enumerate().collect() };
     let estimation =
         Estimation::open(model.clone(), input, &read, &EstimateParams::default(), gpu::Backend::Cpu).unwrap();
     let estimated = estimation.collect(&mut Silent).unwrap();
     assert_eq!(estimated.frames.len(), RAMP_FRAMES);
-    let (mut followed, mut count) = (0.0, 0);
-    for frame in &estimated.frames {
-        for (&v, p) in &frame.points.points_px {
-            followed += Vec2::from(*p).distance(truth[frame.points.frame][v as usize].unwrap());
-            count += 1;
-        }
-    }
-    let followed = followed / count as f32;
+    let tracked = muscle_face::out_of_model::followed(estimated.frames.iter().map(|f| &f.points), &truth);
+    let (followed, count) = (tracked.mean_px, tracked.points);
     let mean = |score: &dyn Fn(usize, &[Option<Vec2>]) -> f32| {
         estimated.frames.iter().map(|f| score(f.points.frame, &f.result.regenerated_px)).sum::<f32>()
             / RAMP_FRAMES as f32

@@ -16,7 +16,9 @@
 use anyhow::{Context, Result};
 use glam::Vec2;
 use muscle_face::estimate::EstimateParams;
-use muscle_face::out_of_model::{EXPRESSIONS, HeadTurn, OutOfModel, head_only, mean_distance_px, motion_error_ratio};
+use muscle_face::out_of_model::{
+    EXPRESSIONS, Followed, HeadTurn, OutOfModel, head_only, mean_distance_px, motion_error_ratio,
+};
 use muscle_face::pipeline::{Estimated, EstimatedFrame, Estimation, Input, ReadOptions, Silent};
 
 /// What the estimator is given.
@@ -193,28 +195,14 @@ fn main() -> Result<()> {
             &texture,
             &mut renderer,
         )?;
-        let neutral: std::collections::BTreeMap<u32, [f32; 2]> =
-            (0u32..).zip(&truth[0]).filter_map(|(v, p)| Some((v, p.as_ref()?.to_array()))).collect();
+        let neutral = muscle_face::out_of_model::as_points(&truth[..1], |_| true).remove(0).points_px;
         let read = ReadOptions { flow_neutral_points: Some(neutral), ..ReadOptions::default() };
         let frames = images.into_iter().enumerate().collect();
         let input = Input::Images { name: format!("{} (textured frames)", expression.name), frames };
         let estimation = Estimation::open(model.clone(), input, &read, &EstimateParams::default(), backend)?;
         let Estimated { frames, .. } = estimation.collect(&mut Silent)?;
-        let (mut followed, mut count, mut left_out) = (0.0f32, 0usize, 0usize);
-        for frame in &frames {
-            let k = frame.points.frame;
-            for (v, seen) in &truth[k].iter().enumerate().collect::<Vec<_>>() {
-                let Some(seen) = seen else { continue };
-                match frame.points.points_px.get(&(*v as u32)) {
-                    Some(p) => {
-                        followed += Vec2::from(*p).distance(*seen);
-                        count += 1;
-                    }
-                    None => left_out += 1,
-                }
-            }
-        }
-        let followed = followed / count.max(1) as f32;
+        let Followed { mean_px: followed, left_out, .. } =
+            muscle_face::out_of_model::followed(frames.iter().map(|f| &f.points), &truth);
         let [regenerated, no_motion, head] = scores(&frames, &truth)?;
         for (total, value) in flow_totals.iter_mut().zip([followed, regenerated, no_motion]) {
             *total += value / EXPRESSIONS.len() as f32;

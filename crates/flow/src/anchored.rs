@@ -46,16 +46,8 @@ impl AnchoredTracker {
             None => self.neutral_px.clone(),
         };
         let tracks = self.tracker.track_checked(&self.neutral, &pyramid, &self.neutral_px, Some(&guesses));
-        let trusted = match self.last.take() {
-            Some((_, trusted)) => {
-                tracks.iter().zip(trusted).map(|(t, was)| if t.is_tracked() { t.position_px } else { was }).collect()
-            }
-            None => tracks
-                .iter()
-                .zip(&self.neutral_px)
-                .map(|(t, &p)| if t.is_tracked() { t.position_px } else { p })
-                .collect(),
-        };
+        let was = self.last.take().map_or_else(|| self.neutral_px.clone(), |(_, trusted)| trusted);
+        let trusted = tracks.iter().zip(was).map(|(t, was)| if t.is_tracked() { t.position_px } else { was }).collect();
         self.last = Some((pyramid, trusted));
         tracks
     }

@@ -317,3 +317,35 @@ pub fn as_points(ramp: &[Vec<Option<Vec2>>], keep: impl Fn(u32) -> bool) -> Vec<
         })
         .collect()
 }
+
+/// How closely tracked points (e.g. those optical flow followed) follow a ramp's truth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Followed {
+    /// Mean distance from the truth over the points tracked (px).
+    pub mean_px: f32,
+    /// Points tracked, over every frame.
+    pub points: usize,
+    /// Points of the truth that the tracking left out, over every frame.
+    pub left_out: usize,
+}
+
+/// How closely `frames`' points follow `truth` (a ramp's faces, by frame number).
+pub fn followed<'a>(
+    frames: impl IntoIterator<Item = &'a crate::tracks::FramePoints>,
+    truth: &[Vec<Option<Vec2>>],
+) -> Followed {
+    let (mut sum, mut points, mut left_out) = (0.0f32, 0, 0);
+    for frame in frames {
+        for (v, seen) in (0u32..).zip(&truth[frame.frame]) {
+            let Some(seen) = seen else { continue };
+            match frame.points_px.get(&v) {
+                Some(p) => {
+                    sum += Vec2::from(*p).distance(*seen);
+                    points += 1;
+                }
+                None => left_out += 1,
+            }
+        }
+    }
+    Followed { mean_px: sum / points.max(1) as f32, points, left_out }
+}
