@@ -567,3 +567,68 @@ fn marker_frames_without_markers_are_reported_and_estimation_resumes_after_them(
     assert_eq!(after, uninterrupted);
     assert!(after.iter().all(|&n| n >= 38), "{after:?}");
 }
+
+/// `estimate` run in `cwd` with `args` and `MUSCLE_FACE_FFMPEG` set to `ffmpeg`.
+fn estimate_with_ffmpeg(cwd: &std::path::Path, ffmpeg: &std::path::Path, args: &[&str]) -> (bool, String) {
+    let output = Command::new(env!("CARGO_BIN_EXE_estimate"))
+        .args(args)
+        .current_dir(cwd)
+        .env("MUSCLE_FACE_BACKEND", "cpu")
+        .env(muscle_face::video::FFMPEG_VARIABLE, ffmpeg)
+        .output()
+        .expect("the estimate binary runs");
+    (output.status.success(), String::from_utf8_lossy(&output.stderr).into_owned())
+}
+
+/// A stand-in for ffmpeg: a script that prints the "video" it is given, which holds its
+/// frames as binary PPM images already, or fails as ffmpeg does on a file it cannot read.
+#[cfg(unix)]
+fn stand_in_ffmpeg(dir: &std::path::Path) -> PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let script = dir.join("ffmpeg");
+    std::fs::write(
+        &script,
+        "#!/bin/sh\nwhile [ \"$1\" != \"-i\" ]; do shift; done\n\
+         if head -c 2 \"$2\" | grep -q P6; then cat \"$2\"; else echo \"$2: Invalid data found when processing input\" >&2; exit 1; fi\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).unwrap();
+    script
+}
+
+#[cfg(unix)]
+#[test]
+fn a_video_is_read_through_ffmpeg_as_its_frames_are_and_without_ffmpeg_says_how_to_get_it() {
+    let dir = scratch("video");
+    std::fs::create_dir(dir.join("frames")).unwrap();
+    sample_frames(&dir.join("frames"), 3);
+    let mut video = Vec::new();
+    for k in 0..3 {
+        let frame = image::open(dir.join(format!("frames/frame_{k:04}.png"))).unwrap().to_rgb8();
+        video.extend(format!("P6\n{} {}\n255\n", frame.width(), frame.height()).into_bytes());
+        video.extend_from_slice(frame.as_raw());
+    }
+    std::fs::write(dir.join("take.mp4"), &video).unwrap();
+    let ffmpeg = stand_in_ffmpeg(&dir);
+
+    let (ok, stderr) = estimate_with_ffmpeg(&dir, &ffmpeg, &["frames", "--out", "from-frames", "--no-frames"]);
+    assert!(ok, "{stderr}");
+    let (ok, stderr) = estimate_with_ffmpeg(&dir, &ffmpeg, &["take.mp4", "--out", "from-video", "--no-frames"]);
+    assert!(ok, "{stderr}");
+    for file in ["muscles.csv", "tracked.csv", "regenerated.csv"] {
+        let (frames, video) = (dir.join("from-frames").join(file), dir.join("from-video").join(file));
+        assert_eq!(std::fs::read(frames).unwrap(), std::fs::read(video).unwrap(), "{file}");
+    }
+    assert_eq!(report(&dir.join("from-video"))["frames"], 3);
+
+    std::fs::write(dir.join("broken.mov"), b"not a video").unwrap();
+    let (ok, stderr) = estimate_with_ffmpeg(&dir, &ffmpeg, &["broken.mov", "--out", "broken"]);
+    assert!(!ok && stderr.contains("broken.mov: ffmpeg could not decode it"), "{stderr}");
+    assert!(stderr.contains("Invalid data found"), "ffmpeg's own words are passed on: {stderr}");
+    assert!(!dir.join("broken").exists());
+
+    let (ok, stderr) = estimate_with_ffmpeg(&dir, &dir.join("no-ffmpeg-here"), &["take.mp4", "--out", "none"]);
+    assert!(!ok && stderr.contains("take.mp4: a video is decoded by ffmpeg"), "{stderr}");
+    assert!(stderr.contains("apt-get install ffmpeg") && stderr.contains("frames/%05d.png"), "{stderr}");
+    assert!(!dir.join("none").exists());
+}

@@ -121,7 +121,7 @@ fn with_the_focal_length_given_a_turning_heads_smile_is_regenerated_nearer_the_t
 
 #[test]
 fn frames_without_markers_followed_by_flow_regenerate_a_smile_nearer_the_truth_than_no_motion() {
-    // Measured: the points followed 0.46 px from the truth, the regenerated face 1.66 px
+    // Measured: the points followed 0.45 px from the truth, the regenerated face 1.68 px
     // against no motion's 2.28 (given every point exactly: 0.89).
     let (model, test) = setup();
     let happiness = EXPRESSIONS.iter().find(|e| e.name == "happiness").unwrap();
@@ -157,6 +157,129 @@ fn frames_without_markers_followed_by_flow_regenerate_a_smile_nearer_the_truth_t
     assert!(followed < 0.6, "{followed}");
     assert!(count > RAMP_FRAMES * 468 * 8 / 10, "{count} point-frames followed");
     assert!(regenerated < 0.85 * no_motion, "{regenerated} against {no_motion}");
+}
+
+/// The happiness ramp's textured frames as rendered, and with what a real video does to the
+/// flow: a change of light (frame 3), blur (4), a hand over the lower left of the face (5), a
+/// jump of the whole picture (6) and a frame without the face (7); the truth, moved with the
+/// jump, and the box the hand covers (px).
+struct TroubledFrames {
+    clean: Vec<image::RgbImage>,
+    troubled: Vec<image::RgbImage>,
+    truth: Vec<Vec<Option<Vec2>>>,
+    troubled_truth: Vec<Vec<Option<Vec2>>>,
+    hand: (Vec2, Vec2),
+}
+
+fn troubled_frames(test: &OutOfModel, model: &muscle_face::estimate::Model) -> TroubledFrames {
+    let happiness = EXPRESSIONS.iter().find(|e| e.name == "happiness").unwrap();
+    let truth = test.ramp(happiness).unwrap();
+    let mut troubled_truth = truth.clone();
+    let texture = muscle_face::out_of_model::skin_texture(model.camera.width_px(), model.camera.height_px());
+    let mut renderer = render::Renderer::new(gpu::Backend::Cpu);
+    let triangles = &model.face.tissue.surface.triangles;
+    let clean =
+        muscle_face::out_of_model::textured_frames(test, happiness, triangles, &texture, &mut renderer).unwrap();
+    let mut frames = clean.clone();
+    for p in frames[3].pixels_mut() {
+        p.0 = p.0.map(|c| (0.6 * c as f32 + 30.0) as u8);
+    }
+    frames[4] = image::imageops::blur(&frames[4], 1.0);
+    let seen: Vec<Vec2> = truth[5].iter().flatten().copied().collect();
+    let (low, high) = seen.iter().fold((Vec2::MAX, Vec2::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
+    let hand = (Vec2::new(low.x, (low.y + high.y) / 2.0), Vec2::new((low.x + high.x) / 2.0, high.y));
+    let palm = muscle_face::out_of_model::skin_texture(frames[5].width() + 97, frames[5].height() + 31);
+    for (x, y, p) in frames[5].enumerate_pixels_mut() {
+        if (hand.0.x..hand.1.x).contains(&(x as f32)) && (hand.0.y..hand.1.y).contains(&(y as f32)) {
+            let q = palm.get_pixel(x + 97, y + 31).0;
+            p.0 = [q[0], q[1], q[2]];
+        }
+    }
+    let jump = Vec2::new(18.0, 9.0);
+    let before = frames[6].clone();
+    for (x, y, p) in frames[6].enumerate_pixels_mut() {
+        let (sx, sy) = (x as i64 - jump.x as i64, y as i64 - jump.y as i64);
+        if sx >= 0 && sy >= 0 {
+            *p = *before.get_pixel(sx as u32, sy as u32);
+        }
+    }
+    troubled_truth[6].iter_mut().flatten().for_each(|p| *p += jump);
+    frames[7].pixels_mut().for_each(|p| p.0 = [128, 128, 128]);
+    TroubledFrames { clean, troubled: frames, truth, troubled_truth, hand }
+}
+
+/// Each frame's points followed by flow from the neutral frame's true points.
+fn followed_by_flow(frames: Vec<image::RgbImage>, truth: &[Vec<Option<Vec2>>]) -> muscle_face::pipeline::Estimated {
+    let (model, _) = setup();
+    let neutral = muscle_face::out_of_model::as_points(&truth[..1], |_| true).remove(0).points_px;
+    let read = ReadOptions { flow_neutral_points: Some(neutral), ..ReadOptions::default() };
+    let input = Input::Images { name: "happiness, textured".into(), frames: frames.into_iter().enumerate().collect() };
+    let estimation =
+        Estimation::open(model.clone(), input, &read, &EstimateParams::default(), gpu::Backend::Cpu).unwrap();
+    estimation.collect(&mut Silent).unwrap()
+}
+
+#[test]
+fn flow_through_light_blur_a_hand_a_jump_and_a_frame_without_the_face_flags_what_it_cannot_follow() {
+    let (model, test) = setup();
+    let TroubledFrames { clean, troubled, truth, troubled_truth, hand } = troubled_frames(test, model);
+    let (clean, estimated) = (followed_by_flow(clean, &truth), followed_by_flow(troubled, &troubled_truth));
+    // The frame without the face has too few points to be estimated; every other one is.
+    let estimated_frames: Vec<usize> = estimated.frames.iter().map(|f| f.points.frame).collect();
+    assert_eq!(estimated_frames, [0, 1, 2, 3, 4, 5, 6, 8, 9, 10]);
+    assert!(matches!(estimated.missing[..], [(7, 7, _)]), "{:?}", estimated.missing);
+    // Every other frame's points are followed about as well as without the trouble, those
+    // under the hand left out. Points whose window (15 px square) sees the hand's edge may go
+    // either way; the coarse levels' larger windows see it from further.
+    let near_hand = |p: Vec2, margin: f32| {
+        (hand.0.x - margin..hand.1.x + margin).contains(&p.x) && (hand.0.y - margin..hand.1.y + margin).contains(&p.y)
+    };
+    let mut failures = Vec::new();
+    for frame in &estimated.frames {
+        let k = frame.points.frame;
+        let hand_on = k == 5;
+        let clean_points = &clean.frames.iter().find(|f| f.points.frame == k).unwrap().points;
+        // (vertex, true position in the troubled frame, in the clean one)
+        let seen: Vec<(u32, Vec2, Vec2)> = (0u32..)
+            .zip(troubled_truth[k].iter().zip(&truth[k]))
+            .filter_map(|(v, (p, q))| Some((v, (*p)?, (*q)?)))
+            .collect();
+        let open: Vec<&(u32, Vec2, Vec2)> = seen.iter().filter(|(_, p, _)| !hand_on || !near_hand(*p, 8.0)).collect();
+        let covered: Vec<u32> = seen.iter().filter(|(_, p, _)| hand_on && near_hand(*p, -4.0)).map(|s| s.0).collect();
+        let score = |points: &FramePoints, troubled: bool| {
+            let distances: Vec<f32> = open
+                .iter()
+                .filter_map(|(v, p, q)| {
+                    Some(Vec2::from(*points.points_px.get(v)?).distance(if troubled { *p } else { *q }))
+                })
+                .collect();
+            (distances.iter().sum::<f32>() / distances.len().max(1) as f32, open.len() - distances.len())
+        };
+        let (error_px, left_out) = score(&frame.points, true);
+        let (clean_error_px, clean_left_out) = score(clean_points, false);
+        let covered_kept = covered.iter().filter(|v| frame.points.points_px.contains_key(v)).count();
+        println!(
+            "frame {k}: {error_px:.2} px from the truth, {left_out} of {} left out (without the trouble {clean_error_px:.2} px, {clean_left_out}); {covered_kept} of {} under the hand kept",
+            open.len(),
+            covered.len()
+        );
+        if error_px > clean_error_px + 0.25
+            || left_out > clean_left_out + open.len() / 10
+            || covered_kept * 20 > covered.len()
+        {
+            failures.push(k);
+        }
+    }
+    assert!(failures.is_empty(), "frames {failures:?}: followed too far, too many left out or kept under the hand");
+    // The report names the frame with the hand, and no other.
+    let rows: Vec<(usize, usize, f32)> = estimated
+        .frames
+        .iter()
+        .map(|f| (f.points.frame, f.points.points_px.len(), f.result.feature_error_px))
+        .collect();
+    let unreliable = muscle_face::pipeline::unreliable_frames(&rows, truth[0].iter().flatten().count());
+    println!("unreliable: {unreliable:?}");
+    assert_eq!(unreliable.iter().map(|u| u.0).collect::<Vec<_>>(), [5], "{unreliable:?}");
 }
 
 #[test]

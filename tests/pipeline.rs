@@ -49,3 +49,15 @@ fn parameters_out_of_range_are_refused_by_name() {
     let error = open(Input::BuiltInTrack, &params).unwrap_err();
     assert!(error.to_string().contains("frames_per_batch"), "{error}");
 }
+
+#[test]
+fn a_frame_is_unreliable_when_it_follows_under_three_quarters_of_the_neutral_points_or_misses_far_more_than_the_rest() {
+    // (frame, points followed, regenerated feature points' miss in px)
+    let rows =
+        [(0, 468, 0.5), (1, 468, 0.6), (2, 350, 0.6), (3, 468, 3.0), (4, 468, 0.7), (5, 352, 0.5), (6, 468, 1.5)];
+    let unreliable = muscle_face::pipeline::unreliable_frames(&rows, 468);
+    assert_eq!(unreliable.iter().map(|u| u.0).collect::<Vec<_>>(), [2, 3], "{unreliable:?}");
+    assert!(unreliable[0].1.contains("350 of the neutral frame's 468 points followed"), "{}", unreliable[0].1);
+    assert!(unreliable[1].1.contains("3.00 px") && unreliable[1].1.contains("median 0.60 px"), "{}", unreliable[1].1);
+    assert!(muscle_face::pipeline::unreliable_frames(&[], 468).is_empty());
+}

@@ -1,9 +1,10 @@
 //! Estimates muscle contractions from a face sequence and regenerates the face from them.
 //!
 //! Inputs (one of):
-//! * a folder (its PNG/JPEG files in natural name order) or a glob of frames with coloured
-//!   markers stuck on the feature points (`cargo run --release --bin render -- --placement-chart`
-//!   shows where);
+//! * a folder (its PNG/JPEG files in natural name order), a glob of frames, or a video file
+//!   (MP4, MOV, …, decoded by ffmpeg) with coloured markers stuck on the feature points
+//!   (`cargo run --release --bin render -- --placement-chart` shows where), or without markers
+//!   with `--flow`;
 //! * `--tracks FILE`: 2D tracks, CSV `frame,index,x,y` (px, origin top-left, y down; index =
 //!   mesh vertex = MediaPipe landmark for the default face), e.g. MediaPipe Face Mesh output;
 //! * `--openface FILE`: OpenFace 2.0 CSV (`x_0..x_67`, `y_0..y_67`).
@@ -14,7 +15,7 @@
 //! image input `frames/` (regenerated face textured with the neutral frame, and side by side
 //! with the input). Everything is written to a temporary folder first and renamed into place.
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::Parser;
 use muscle_face::estimate::{EstimateParams, OneEuroParams};
 use muscle_face::pipeline::folder::{self, OutputOptions};
@@ -28,14 +29,15 @@ use std::time::Instant;
 #[command(
     about = "Estimate facial muscle contractions from a face sequence and regenerate the face",
     long_about = "Estimate facial muscle contractions from a face sequence and regenerate the face.\n\n\
-    Input formats:\n  FRAMES      a folder of PNG/JPEG frames (natural name order; other files ignored) or a glob, with green markers on the feature points\n  \
+    Input formats:\n  FRAMES      a folder of PNG/JPEG frames (natural name order; other files ignored), a glob, or a video file (MP4, MOV, M4V, AVI, MKV, WebM, MPEG; decoded by ffmpeg, which must be installed), with green markers on the feature points\n  \
     --tracks    CSV with header frame,index,x,y (px, origin top-left, y down; index = mesh vertex = MediaPipe landmark)\n  \
     --openface  OpenFace 2.0 CSV (x_0..x_67, y_0..y_67)\n  \
     FRAMES --flow --tracks FILE   frames without markers, the neutral frame's points from the tracks file's rows of that frame\n\n\
     Frame 0 (or --neutral N) must show the neutral face. Without any input, the shipped real landmark track is used."
 )]
 struct Args {
-    /// A folder or glob of PNG/JPEG frames with markers.
+    /// A folder or glob of PNG/JPEG frames, or a video file (decoded by ffmpeg), with markers
+    /// (without, with --flow).
     frames: Option<String>,
     /// 2D tracks CSV (`frame,index,x,y`) instead of images (with --flow: the neutral frame's
     /// points for FRAMES).
@@ -250,7 +252,14 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
     }
     let flow_neutral_points = match (&args.tracks, args.flow) {
         (Some(path), true) => {
-            Some(neutral_points(path, args.neutral, args.max_gap, model.face.tissue.surface_count())?)
+            let limits = tracks::ReadLimits {
+                max_gap_frames: args.max_gap,
+                ..tracks::ReadLimits::new(model.face.tissue.surface_count())
+            };
+            Some(
+                tracks::read_neutral_points(path, args.neutral, limits)
+                    .context("the neutral frame for --flow is --neutral's (0 unless given)")?,
+            )
         }
         _ => None,
     };
@@ -341,6 +350,18 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
             eprintln!("  … and {} more runs", missing.runs.len() - 5);
         }
     }
+    if !summary.unreliable.is_empty() {
+        eprintln!(
+            "warning: {} frames are estimated but unreliable (report.json lists them under unreliable_frames):",
+            summary.unreliable.len()
+        );
+        for (frame, reason) in summary.unreliable.iter().take(5) {
+            eprintln!("  frame {frame}: {reason}");
+        }
+        if summary.unreliable.len() > 5 {
+            eprintln!("  … and {} more", summary.unreliable.len() - 5);
+        }
+    }
     println!(
         "{} frames in {:.2} s ({:.0} frames/s, backend {backend_name})",
         rows.len(),
@@ -353,27 +374,4 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         summary.out_dir.display()
     );
     Ok(())
-}
-
-/// The points of frame `neutral` in the tracks file at `path`.
-fn neutral_points(
-    path: &std::path::Path,
-    neutral: usize,
-    max_gap_frames: usize,
-    vertex_count: usize,
-) -> Result<std::collections::BTreeMap<u32, [f32; 2]>> {
-    let limits = tracks::ReadLimits { max_gap_frames, ..tracks::ReadLimits::new(vertex_count) };
-    let mut reader = tracks::TracksReader::open(path, limits)?;
-    while let Some(frame) = reader.next_frame()? {
-        if frame.frame == neutral {
-            if frame.points_px.is_empty() {
-                bail!("{}: the neutral frame {neutral} has no points", path.display());
-            }
-            return Ok(frame.points_px);
-        }
-        if frame.frame > neutral {
-            break;
-        }
-    }
-    bail!("{}: no rows of the neutral frame {neutral} (give it with --neutral)", path.display())
 }

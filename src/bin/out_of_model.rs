@@ -11,15 +11,77 @@
 //!
 //! ```text
 //! cargo run --release --bin out_of_model
+//! cargo run --release --bin out_of_model -- --write-textured DIR
 //! ```
+//!
+//! With `--write-textured DIR` it writes the textured frames instead, for other tools (e.g.
+//! `tools/flow_compare.py`, which runs OpenCV's flow on them): per expression
+//! `DIR/EXPRESSION/frames/frame_NNNN.png`, the truth of every vertex in every frame
+//! (`truth_tracks.csv`) and the neutral frame's alone (`neutral.csv`), as tracks CSV.
 
 use anyhow::{Context, Result};
+use clap::Parser;
 use glam::Vec2;
 use muscle_face::estimate::EstimateParams;
 use muscle_face::out_of_model::{
     EXPRESSIONS, Followed, HeadTurn, OutOfModel, head_only, mean_distance_px, motion_error_ratio,
 };
 use muscle_face::pipeline::{Estimated, EstimatedFrame, Estimation, Input, ReadOptions, Silent};
+
+#[derive(Parser, Debug)]
+#[command(about = "The estimator on expressions its own model did not make")]
+struct Args {
+    /// Write the textured frames of every expression, with their truth, into this folder
+    /// (created; an earlier one of these replaced only with --force), and stop.
+    #[arg(long, value_name = "DIR")]
+    write_textured: Option<std::path::PathBuf>,
+    /// Replace the --write-textured folder even when it was not written by this tool.
+    #[arg(long, requires = "write_textured")]
+    force: bool,
+}
+
+/// Writes every expression's textured frames and truth into `out` (see the module
+/// documentation).
+fn write_textured(
+    out: &std::path::Path,
+    force: bool,
+    model: &muscle_face::estimate::Model,
+    test: &OutOfModel,
+) -> Result<()> {
+    let staging = muscle_face::output::Staging::new(out, &[], force, muscle_face::output::SYNTH_SCHEMA)?;
+    let texture = muscle_face::out_of_model::skin_texture(model.camera.width_px(), model.camera.height_px());
+    let mut renderer = render::Renderer::new(gpu::Backend::Cpu);
+    let tracks = |frames: &[Vec<Option<Vec2>>]| {
+        let mut csv = muscle_face::tracks::TRACKS_CSV_HEADER.to_string();
+        for (k, frame) in frames.iter().enumerate() {
+            csv +=
+                &muscle_face::tracks::tracks_csv_rows(k, (0u32..).zip(frame.iter().map(|p| p.map(|p| p.to_array()))));
+        }
+        csv
+    };
+    for expression in EXPRESSIONS {
+        let name = expression.name;
+        staging.create_dir(&format!("{name}/frames"))?;
+        let triangles = &model.face.tissue.surface.triangles;
+        let images = muscle_face::out_of_model::textured_frames(test, expression, triangles, &texture, &mut renderer)?;
+        for (k, image) in images.iter().enumerate() {
+            let png = muscle_face::output::png_bytes(
+                image.as_raw(),
+                image.width(),
+                image.height(),
+                image::ExtendedColorType::Rgb8,
+                muscle_face::output::PngEffort::Fast,
+            )?;
+            staging.write(&format!("{name}/frames/frame_{k:04}.png"), &png)?;
+        }
+        let truth = test.ramp(expression)?;
+        staging.write(&format!("{name}/truth_tracks.csv"), tracks(&truth).as_bytes())?;
+        staging.write(&format!("{name}/neutral.csv"), tracks(&truth[..1]).as_bytes())?;
+    }
+    staging.commit()?;
+    eprintln!("wrote {} expressions' textured frames and truth to {}", EXPRESSIONS.len(), out.display());
+    Ok(())
+}
 
 /// What the estimator is given.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -53,11 +115,15 @@ fn scores(frames: &[EstimatedFrame], truth: &[Vec<Option<Vec2>>]) -> Result<[f32
 }
 
 fn main() -> Result<()> {
+    let args = Args::parse();
     let model = muscle_face::default_model()?;
     let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("notice: {notice}"))?;
     let surface = model.face.tissue.surface_count();
     let rest = &model.face.tissue.rest_positions_cm[..surface];
     let test = OutOfModel::new(muscle_face::au_mesh::AuMesh::load_default()?, rest, model.camera)?;
+    if let Some(out) = &args.write_textured {
+        return write_textured(out, args.force, &model, &test);
+    }
     let feature_vertices: Vec<u32> = model.features.points.iter().map(|p| p.vertex).collect();
     println!(
         "py-feat's AU-to-mesh faces, {} frames a ramp, the model's camera; the neutral face is {:.2} cm from the model's on average",

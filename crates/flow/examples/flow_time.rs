@@ -1,10 +1,11 @@
 //! Times the flow on textured 640 × 480 frames, over the threads: building a frame's
-//! pyramid, tracking 468 points, and tracking them there and back (the checked track), as a
-//! table.
+//! pyramid, tracking 468 points, tracking them there and back (the checked track), and a
+//! whole frame of a sequence through the anchored tracker (its pyramid, the chain from the
+//! last frame and the checked track from the neutral frame), as a table.
 //!
 //! `cargo run --release -p flow --example flow_time`
 
-use flow::{GreyImage, LucasKanade, Pyramid};
+use flow::{AnchoredTracker, GreyImage, LucasKanade, Pyramid};
 use glam::Vec2;
 use std::time::Instant;
 
@@ -59,6 +60,14 @@ fn main() {
     let checked = time_ms(|| {
         std::hint::black_box(tracker.track_checked(&a, &b, &points, None));
     });
+    // A sequence drifting away from the neutral frame, a frame a call, back and forth.
+    let sequence: Vec<GreyImage> = (0..8).map(|k| frame(shift * (k % 4) as f32 * 0.5)).collect();
+    let mut anchored = AnchoredTracker::new(tracker, first.clone(), points.clone());
+    let mut next = 0;
+    let sequence_frame = time_ms(|| {
+        std::hint::black_box(anchored.track(sequence[next % sequence.len()].clone()));
+        next += 1;
+    });
     let tracks = tracker.track_checked(&a, &b, &points, None);
     let error = tracks.iter().zip(&points).map(|(t, p)| t.position_px.distance(*p + shift)).sum::<f32>() / 468.0;
     println!("| 640 × 480, {} threads | median ms | fastest ms |", rayon::current_num_threads());
@@ -66,10 +75,12 @@ fn main() {
     println!("| pyramid of a frame ({} levels) | {:.2} | {:.2} |", tracker.levels, pyramid.0, pyramid.1);
     println!("| 468 points tracked | {:.2} | {:.2} |", forward.0, forward.1);
     println!("| 468 points tracked there and back | {:.2} | {:.2} |", checked.0, checked.1);
+    println!("| a frame of a sequence, anchored tracker | {:.2} | {:.2} |", sequence_frame.0, sequence_frame.1);
     let per_frame = pyramid.0 + checked.0;
     println!();
     println!(
-        "a frame (its pyramid and the checked track): {per_frame:.2} ms, {:.0} frames/s; mean end-point error {error:.3} px",
-        1e3 / per_frame
+        "a frame (its pyramid and the checked track): {per_frame:.2} ms, {:.0} frames/s; through the anchored tracker {:.0} frames/s; mean end-point error {error:.3} px",
+        1e3 / per_frame,
+        1e3 / sequence_frame.0
     );
 }

@@ -98,12 +98,17 @@ impl GreyImage {
         let p = &self.pixels;
         let (mut gx, mut gy) = (vec![0.0f32; w * h], vec![0.0f32; w * h]);
         gx.par_chunks_mut(w).zip(gy.par_chunks_mut(w)).enumerate().for_each(|(y, (gx, gy))| {
-            let row = y * w;
-            let (up, down) = (y.saturating_sub(1) * w, (y + 1).min(h - 1) * w);
-            for x in 0..w {
-                let (left, right) = (x.saturating_sub(1), (x + 1).min(w - 1));
-                gx[x] = 0.5 * (p[row + right] - p[row + left]);
-                gy[x] = 0.5 * (p[down + x] - p[up + x]);
+            let row = &p[y * w..(y + 1) * w];
+            let (up, down) = (&p[y.saturating_sub(1) * w..][..w], &p[(y + 1).min(h - 1) * w..][..w]);
+            for (g, (&d, &u)) in gy.iter_mut().zip(down.iter().zip(up)) {
+                *g = 0.5 * (d - u);
+            }
+            if w > 1 {
+                for (g, pair) in gx[1..w - 1].iter_mut().zip(row.windows(3)) {
+                    *g = 0.5 * (pair[2] - pair[0]);
+                }
+                gx[0] = 0.5 * (row[1] - row[0]);
+                gx[w - 1] = 0.5 * (row[w - 1] - row[w - 2]);
             }
         });
         let image = |pixels| GreyImage { width: w, height: h, pixels };
@@ -131,15 +136,25 @@ impl GreyImage {
         let mut across = vec![0.0f32; w * height];
         across.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
             let row = &self.pixels[y * width..(y + 1) * width];
-            for (x, taps) in columns.iter().enumerate() {
-                out[x] = (0..5).map(|k| TAPS[k] * row[taps[k]]).sum();
+            for (x, (value, taps)) in out.iter_mut().zip(&columns).enumerate() {
+                *value = if 2 * x >= 2 && 2 * x + 2 < width {
+                    let r = &row[2 * x - 2..2 * x + 3];
+                    TAPS[0] * r[0] + TAPS[1] * r[1] + TAPS[2] * r[2] + TAPS[3] * r[3] + TAPS[4] * r[4]
+                } else {
+                    (0..5).map(|k| TAPS[k] * row[taps[k]]).sum()
+                };
             }
         });
         let mut pixels = vec![0.0f32; w * h];
         pixels.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
-            let rows: [usize; 5] = std::array::from_fn(|k| clamp(2 * y as isize + k as isize - 2, height) * w);
+            let rows: [&[f32]; 5] =
+                std::array::from_fn(|k| &across[clamp(2 * y as isize + k as isize - 2, height) * w..][..w]);
             for (x, value) in out.iter_mut().enumerate() {
-                *value = (0..5).map(|k| TAPS[k] * across[rows[k] + x]).sum();
+                *value = TAPS[0] * rows[0][x]
+                    + TAPS[1] * rows[1][x]
+                    + TAPS[2] * rows[2][x]
+                    + TAPS[3] * rows[3][x]
+                    + TAPS[4] * rows[4][x];
             }
         });
         Self { width: w, height: h, pixels }

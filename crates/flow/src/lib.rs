@@ -14,4 +14,4 @@ mod lucas_kanade;
 
 pub use anchored::AnchoredTracker;
 pub use image::{GreyImage, ImageError, Pyramid};
-pub use lucas_kanade::{LucasKanade, Track, TrackStatus};
+pub use lucas_kanade::{LucasKanade, Prepared, Track, TrackStatus};

@@ -19,6 +19,9 @@ pub enum TrackStatus {
     Inconsistent,
     /// The iteration diverged.
     Lost,
+    /// Where it went, the window does not look like its window in the first image: their
+    /// correlation is under [`LucasKanade::min_correlation`] (something else covers it now).
+    Mismatched,
 }
 
 /// One point's result.
@@ -38,6 +41,13 @@ impl Track {
         self.status == TrackStatus::Tracked
     }
 }
+
+/// The default [`LucasKanade::min_correlation`]. Measured on textured faces making
+/// expressions their model did not make (`out_of_model`'s markerless block) and a hand of
+/// skin-like texture over a quarter of one (`tests/out_of_model.rs`): with no such check
+/// the regenerated face was 2.41 px from the truth and 9 of the 108 points under the hand were
+/// taken for the face; at 0.8, 2.43 px and 5; at 0.9, 2.46 px and 1.
+pub const MIN_CORRELATION: f32 = 0.8;
 
 /// The tracker's parameters; [`LucasKanade::default`] gives the values it was measured with.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -59,6 +69,9 @@ pub struct LucasKanade {
     /// was 0.67 of no motion's error from the truth, 1 px 10.5 % and 0.57, 2 px 0.54 (the
     /// points followed 0.63, 0.70 and 0.76 px from the truth).
     pub max_round_trip_px: f32,
+    /// The smallest correlation (−1 to 1) of a point's window in the first image and where it
+    /// went, below which the point is [`TrackStatus::Mismatched`].
+    pub min_correlation: f32,
 }
 
 impl Default for LucasKanade {
@@ -70,12 +83,14 @@ impl Default for LucasKanade {
             epsilon_px: 0.01,
             min_eigenvalue: 1.0,
             max_round_trip_px: 1.0,
+            min_correlation: MIN_CORRELATION,
         }
     }
 }
 
 /// A point's window in the first image at one level: the sums the Gauss–Newton step needs,
 /// and the inverse of its structure tensor.
+#[derive(Clone)]
 struct Template {
     /// Its values less their mean.
     values: Vec<f32>,
@@ -85,8 +100,35 @@ struct Template {
     value_gradient: Vec2,
     /// Σ gradient.
     gradient_sum: Vec2,
+    /// The standard deviation of its values.
+    deviation: f32,
     inverse_tensor: Mat2,
     min_eigenvalue: f32,
+}
+
+/// Points of one image made ready to be tracked from it ([`LucasKanade::prepare`]): each
+/// point's windows at every level, computed once. A sequence tracked against one frame (its
+/// neutral frame) reuses them at every frame.
+#[derive(Clone)]
+pub struct Prepared {
+    points_px: Vec<Vec2>,
+    /// Per point, per level from the finest: its window there, `None` at a coarse level
+    /// where the window does not fit in the image (it is skipped); no levels at all for a
+    /// point outside the image or with a flat window.
+    windows: Vec<Result<Vec<Option<Template>>, TrackStatus>>,
+}
+
+impl std::fmt::Debug for Prepared {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Prepared").field("points", &self.points_px.len()).finish_non_exhaustive()
+    }
+}
+
+impl Prepared {
+    /// The points, px.
+    pub fn points_px(&self) -> &[Vec2] {
+        &self.points_px
+    }
 }
 
 /// The pixels of `image`'s `(2 r + 1)²` window about `centre`, bilinearly interpolated, in
@@ -136,7 +178,10 @@ impl LucasKanade {
         points
             .par_iter()
             .enumerate()
-            .map(|(i, &p)| self.track_point(from, to, p, guesses.and_then(|g| g.get(i).copied())))
+            .map(|(i, &p)| {
+                let windows = self.windows(from, p);
+                self.track_point(&windows, to, p, guesses.and_then(|g| g.get(i).copied()))
+            })
             .collect()
     }
 
@@ -144,9 +189,41 @@ impl LucasKanade {
     /// that misses its start by more than [`LucasKanade::max_round_trip_px`] is
     /// [`TrackStatus::Inconsistent`].
     pub fn track_checked(&self, from: &Pyramid, to: &Pyramid, points: &[Vec2], guesses: Option<&[Vec2]>) -> Vec<Track> {
-        let mut forward = self.track(from, to, points, guesses);
+        let forward = self.track(from, to, points, guesses);
+        self.check(forward, from, to, points)
+    }
+
+    /// `points` of `from` made ready to be tracked from it, over the threads (see
+    /// [`Prepared`]).
+    pub fn prepare(&self, from: &Pyramid, points: Vec<Vec2>) -> Prepared {
+        let windows = points.par_iter().map(|&p| self.windows(from, p)).collect();
+        Prepared { points_px: points, windows }
+    }
+
+    /// [`LucasKanade::track_checked`] from `prepared`, the points of `from`.
+    pub fn track_prepared_checked(
+        &self,
+        prepared: &Prepared,
+        from: &Pyramid,
+        to: &Pyramid,
+        guesses: Option<&[Vec2]>,
+    ) -> Vec<Track> {
+        let forward = prepared
+            .windows
+            .par_iter()
+            .zip(&prepared.points_px)
+            .enumerate()
+            .map(|(i, (windows, &p))| self.track_point(windows, to, p, guesses.and_then(|g| g.get(i).copied())))
+            .collect();
+        self.check(forward, from, to, &prepared.points_px)
+    }
+
+    /// Tracks each tracked point of `forward` back from `to` into `from`, flagging a round
+    /// trip that misses its start in `points`.
+    fn check(&self, mut forward: Vec<Track>, from: &Pyramid, to: &Pyramid, points: &[Vec2]) -> Vec<Track> {
         forward.par_iter_mut().zip(points).filter(|(track, _)| track.is_tracked()).for_each(|(track, &start)| {
-            let back = self.track_point(to, from, track.position_px, Some(start));
+            let windows = self.windows(to, track.position_px);
+            let back = self.track_point(&windows, from, track.position_px, Some(start));
             let miss = if back.is_tracked() { back.position_px.distance(start) } else { f32::INFINITY };
             track.round_trip_px = Some(miss);
             if miss > self.max_round_trip_px {
@@ -156,34 +233,59 @@ impl LucasKanade {
         forward
     }
 
-    fn track_point(&self, from: &Pyramid, to: &Pyramid, start: Vec2, guess: Option<Vec2>) -> Track {
-        let untracked = |status| Track { position_px: start, status, round_trip_px: None };
-        let margin = 0.0;
-        if !from.level(0).contains(start, margin) || !start.is_finite() {
-            return untracked(TrackStatus::OutOfImage);
+    /// The levels `from` and `to` both have, of those asked for.
+    fn levels_in(&self, pyramid: &Pyramid) -> usize {
+        self.levels.max(1).min(pyramid.len())
+    }
+
+    /// `start`'s windows in `from`, per level from the finest (see [`Prepared`]), or why it
+    /// cannot be tracked.
+    fn windows(&self, from: &Pyramid, start: Vec2) -> Result<Vec<Option<Template>>, TrackStatus> {
+        if !start.is_finite() || !from.level(0).contains(start, 0.0) {
+            return Err(TrackStatus::OutOfImage);
         }
-        let levels = self.levels.max(1).min(from.len()).min(to.len());
+        let finest = self.template(from, 0, start);
+        if finest.min_eigenvalue < self.min_eigenvalue {
+            return Err(TrackStatus::Flat);
+        }
+        let mut windows = vec![Some(finest)];
+        for level in 1..self.levels_in(from) {
+            let at = start / (1u32 << level) as f32;
+            // A coarse level at which the window does not fit in the image is skipped: there
+            // the clamped edge would take the window's place.
+            let fits = from.level(level).contains(at, self.window_radius_px as f32);
+            windows.push(fits.then(|| self.template(from, level, at)));
+        }
+        Ok(windows)
+    }
+
+    fn track_point(
+        &self,
+        windows: &Result<Vec<Option<Template>>, TrackStatus>,
+        to: &Pyramid,
+        start: Vec2,
+        guess: Option<Vec2>,
+    ) -> Track {
+        let untracked = |status| Track { position_px: start, status, round_trip_px: None };
+        let windows = match windows {
+            Ok(windows) => windows,
+            Err(status) => return untracked(*status),
+        };
+        let levels = windows.len().min(self.levels_in(to));
         let top = levels - 1;
         // The motion carried down the pyramid, in the current level's pixels.
         let mut carried = guess.map_or(Vec2::ZERO, |g| g - start) / (1u32 << top) as f32;
         for level in (0..levels).rev() {
-            let scale = (1u32 << level) as f32;
-            let at = start / scale;
-            // A coarse level at which the window does not fit in the image is skipped: there
-            // the clamped edge would take the window's place.
-            if level > 0 && !from.level(level).contains(at, self.window_radius_px as f32) {
+            let at = start / (1u32 << level) as f32;
+            let Some(template) = &windows[level] else {
                 carried *= 2.0;
                 continue;
-            }
-            let template = self.template(from, level, at);
-            if level == 0 && template.min_eigenvalue < self.min_eigenvalue {
-                return untracked(TrackStatus::Flat);
-            }
+            };
             let image = to.level(level);
             let mut step_total = Vec2::ZERO;
             for _ in 0..self.max_iterations {
                 let centre = at + carried + step_total;
-                let step = template.inverse_tensor * self.mismatch(&template, image, centre);
+                let step = template.inverse_tensor * self.mismatch(template, image, centre);
                 let next = centre + step;
                 if !next.is_finite() || !image.contains(next, -(self.window_radius_px as f32)) {
                     // A coarse level whose window wanders off the image (its window spans
@@ -205,8 +307,13 @@ impl LucasKanade {
             }
         }
         let position_px = start + carried;
-        if !to.level(0).contains(position_px, margin) {
+        if !to.level(0).contains(position_px, 0.0) {
             return Track { position_px, status: TrackStatus::OutOfImage, round_trip_px: None };
+        }
+        if let Some(Some(finest)) = windows.first()
+            && self.correlation(finest, to.level(0), position_px) < self.min_correlation
+        {
+            return Track { position_px, status: TrackStatus::Mismatched, round_trip_px: None };
         }
         Track { position_px, status: TrackStatus::Tracked, round_trip_px: None }
     }
@@ -234,19 +341,42 @@ impl LucasKanade {
         let half_trace = 0.5 * (xx + yy);
         let min_eigenvalue = (half_trace - (0.25 * (xx - yy).powi(2) + xy * xy).sqrt()) / count as f32;
         let inverse_tensor = if tensor.determinant().abs() > 1e-9 { tensor.inverse() } else { Mat2::ZERO };
-        Template { values, gradients, value_gradient, gradient_sum, inverse_tensor, min_eigenvalue }
+        let deviation = (values.iter().map(|v| v * v).sum::<f32>() / count as f32).sqrt();
+        Template { values, gradients, value_gradient, gradient_sum, deviation, inverse_tensor, min_eigenvalue }
     }
 
-    /// Σ (template − window of `image` about `centre`, each less its mean) × gradient: the
-    /// right-hand side of the Gauss–Newton step. Subtracting the means makes the step blind to
-    /// a change of brightness between the frames.
-    fn mismatch(&self, template: &Template, image: &GreyImage, centre: Vec2) -> Vec2 {
-        let (mut sum, mut weighted) = (0.0f32, Vec2::ZERO);
+    /// The correlation of `template` and the window of `image` about `centre` (1: the same
+    /// but for brightness and contrast; 0 for a window with no contrast).
+    fn correlation(&self, template: &Template, image: &GreyImage, centre: Vec2) -> f32 {
+        let (mut sum, mut squares, mut product) = (0.0f32, 0.0f32, 0.0f32);
         for_window(image, centre, self.window_radius_px, |k, w| {
             sum += w;
+            squares += w * w;
+            product += w * template.values[k];
+        });
+        let count = template.values.len() as f32;
+        let variance = squares / count - (sum / count).powi(2);
+        // Σ (w − mean) t = Σ w t, the template's values summing to 0.
+        let denominator = count * template.deviation * variance.max(0.0).sqrt();
+        if denominator > 1e-6 { product / denominator } else { 0.0 }
+    }
+
+    /// Σ (template − window of `image` about `centre`, each less its mean and scaled to the
+    /// template's contrast) × gradient: the right-hand side of the Gauss–Newton step.
+    /// Subtracting the means and matching the contrasts makes the step blind to a change of
+    /// brightness and of contrast between the frames (the light turned down or up).
+    fn mismatch(&self, template: &Template, image: &GreyImage, centre: Vec2) -> Vec2 {
+        let (mut sum, mut squares, mut weighted) = (0.0f32, 0.0f32, Vec2::ZERO);
+        for_window(image, centre, self.window_radius_px, |k, w| {
+            sum += w;
+            squares += w * w;
             weighted += w * template.gradients[k];
         });
-        let mean = sum / template.values.len() as f32;
-        template.value_gradient - weighted + mean * template.gradient_sum
+        let count = template.values.len() as f32;
+        let mean = sum / count;
+        let deviation = (squares / count - mean * mean).max(0.0).sqrt();
+        // A window with no contrast at all is compared as it is (it then fails to match).
+        let gain = if deviation > 1e-3 { template.deviation / deviation } else { 1.0 };
+        template.value_gradient - gain * (weighted - mean * template.gradient_sum)
     }
 }

@@ -88,10 +88,13 @@ fn a_turn_and_a_zoom_are_followed_within_a_third_of_a_pixel() {
 }
 
 #[test]
-fn a_change_of_brightness_does_not_move_the_points() {
+fn a_change_of_brightness_or_contrast_does_not_move_the_points() {
     let shift = Vec2::new(1.5, 2.5);
-    let worst = worst_error(&LucasKanade::default(), |p| p + shift, image(|q| 25.0 + texture(q - shift)));
-    assert!(worst < 0.05, "{worst} px");
+    let brighter = worst_error(&LucasKanade::default(), |p| p + shift, image(|q| 25.0 + texture(q - shift)));
+    assert!(brighter < 0.05, "{brighter} px");
+    // The light turned down to 60 %: the texture's contrast falls with it.
+    let dimmer = worst_error(&LucasKanade::default(), |p| p + shift, image(|q| 0.6 * texture(q - shift) + 30.0));
+    assert!(dimmer < 0.05, "{dimmer} px");
 }
 
 #[test]

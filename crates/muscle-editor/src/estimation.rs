@@ -151,13 +151,26 @@ pub fn estimate_photos(
     })
 }
 
+/// The tracks file that makes a frames folder markerless: the neutral frame's landmarks
+/// (e.g. `tools/landmarks.py --neutral-only`), inside the folder.
+pub const NEUTRAL_POINTS_FILE: &str = "neutral.csv";
+
 /// What a sequence path is.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum SequenceSource {
     /// A folder `estimate` wrote.
     ResultFolder(PathBuf),
-    /// A folder of frames with markers.
+    /// A folder of frames, or a video, with markers.
     Frames(PathBuf),
+    /// A folder of frames, or a video, without markers: the neutral frame's points are in
+    /// `neutral` (the folder's [`NEUTRAL_POINTS_FILE`], or `VIDEO_STEM.neutral.csv` beside a
+    /// video), followed through the frames by optical flow.
+    Markerless {
+        /// The frames folder or the video.
+        frames: PathBuf,
+        /// The neutral frame's tracks file.
+        neutral: PathBuf,
+    },
     /// A landmark file.
     Landmarks(PathBuf),
 }
@@ -165,14 +178,25 @@ pub enum SequenceSource {
 impl SequenceSource {
     /// What `path` is.
     pub fn of(path: &Path) -> Result<Self> {
+        let markerless = |neutral: PathBuf| {
+            if neutral.is_file() {
+                Self::Markerless { frames: path.to_path_buf(), neutral }
+            } else {
+                Self::Frames(path.to_path_buf())
+            }
+        };
         if path.is_dir() {
             if muscle_face::output::is_earlier_result(path, muscle_face::output::ESTIMATE_SCHEMA) {
                 return Ok(Self::ResultFolder(path.to_path_buf()));
             }
-            return Ok(Self::Frames(path.to_path_buf()));
+            return Ok(markerless(path.join(NEUTRAL_POINTS_FILE)));
         }
         if !path.exists() {
             bail!("{}: no such file or folder", path.display());
+        }
+        if muscle_face::video::is_video(path) {
+            let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+            return Ok(markerless(path.with_file_name(format!("{stem}.neutral.csv"))));
         }
         Ok(Self::Landmarks(path.to_path_buf()))
     }
@@ -190,13 +214,20 @@ pub fn open_sequence(
     progress: &mut dyn Progress,
 ) -> Result<Timeline> {
     let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
-    let read = ReadOptions { marker_swaps: marker_swaps.to_vec(), ..ReadOptions::default() };
+    let mut read = ReadOptions { marker_swaps: marker_swaps.to_vec(), ..ReadOptions::default() };
+    let frames_input = |frames: &Path| -> Result<(Input, usize, Vec<PathBuf>)> {
+        let input = frames.display().to_string();
+        let paths =
+            if muscle_face::video::is_video(frames) { Vec::new() } else { muscle_face::frames::list_frames(&input)? };
+        Ok((Input::Frames(input), 0, paths))
+    };
     let (input, neutral_frame, image_paths) = match SequenceSource::of(path)? {
         SequenceSource::ResultFolder(folder) => return read_result_folder(model, &folder, name),
-        SequenceSource::Frames(folder) => {
-            let input = folder.display().to_string();
-            let paths = muscle_face::frames::list_frames(&input)?;
-            (Input::Frames(input), 0, paths)
+        SequenceSource::Frames(frames) => frames_input(&frames)?,
+        SequenceSource::Markerless { frames, neutral } => {
+            let limits = ReadLimits::new(model.face.tissue.surface_count());
+            read.flow_neutral_points = Some(tracks::read_neutral_points(&neutral, 0, limits)?);
+            frames_input(&frames)?
         }
         SequenceSource::Landmarks(file) => {
             let (input, format) = landmark_input(&file)?;

@@ -232,6 +232,64 @@ fn a_sequence_opens_on_the_timeline_keeps_an_edit_and_exports_curves_and_animati
 }
 
 #[test]
+fn a_folder_of_frames_without_markers_opens_with_its_neutral_landmarks_and_smiles() {
+    // Frames of a face the model did not make (py-feat's happiness ramp) with a skin texture
+    // and no markers, and the neutral frame's landmarks beside them as neutral.csv.
+    let folder = scratch_folder("markerless");
+    let (model, _) = model_and_presets();
+    let surface = model.face.tissue.surface_count();
+    let test = muscle_face::out_of_model::OutOfModel::new(
+        muscle_face::au_mesh::AuMesh::load_default().unwrap(),
+        &model.face.tissue.rest_positions_cm[..surface],
+        model.camera,
+    )
+    .unwrap();
+    let happiness = muscle_face::out_of_model::EXPRESSIONS.iter().find(|e| e.name == "happiness").unwrap();
+    let texture = muscle_face::out_of_model::skin_texture(model.camera.width_px(), model.camera.height_px());
+    let mut renderer = render::Renderer::new(gpu::Backend::Cpu);
+    let triangles = &model.face.tissue.surface.triangles;
+    let images =
+        muscle_face::out_of_model::textured_frames(&test, happiness, triangles, &texture, &mut renderer).unwrap();
+    for (k, image) in images.iter().enumerate() {
+        image.save(folder.join(format!("frame_{k:04}.png"))).unwrap();
+    }
+    let neutral = muscle_face::out_of_model::as_points(&test.ramp(happiness).unwrap()[..1], |_| true).remove(0);
+    let rows = muscle_face::tracks::tracks_csv_rows(0, neutral.points_px.iter().map(|(&v, &p)| (v, Some(p))));
+    std::fs::write(folder.join("neutral.csv"), format!("{}{rows}", muscle_face::tracks::TRACKS_CSV_HEADER)).unwrap();
+
+    let dialog = ScriptedDialog::default();
+    let mut harness = editor(&dialog);
+    open_file(&mut harness, &dialog, "Open sequence", &folder);
+    wait_until_done(&mut harness);
+    let timeline = harness.state().state().timeline.as_ref().expect("the sequence is on the timeline");
+    assert_eq!(timeline.frames.len(), muscle_face::out_of_model::RAMP_FRAMES);
+    assert!(timeline.frames.iter().all(|f| f.image_path.is_some()), "each frame shows its image");
+    let smile = model.face.layout.index_of("zygomaticus_major_left").unwrap();
+    let (first, last) = (&timeline.frames[0].estimated, &timeline.frames.last().unwrap().estimated);
+    println!(
+        "zygomaticus major (left): {:.2} at the neutral frame, {:.2} at the full smile",
+        first.contractions[smile], last.contractions[smile]
+    );
+    assert!(last.contractions[smile] > first.contractions[smile] + 0.2, "the smile is seen");
+    // What the timeline shows is what the pipeline estimates from the frames by flow, from
+    // the neutral points as the file holds them.
+    let limits = muscle_face::tracks::ReadLimits::new(surface);
+    let neutral = muscle_face::tracks::read_neutral_points(&folder.join("neutral.csv"), 0, limits).unwrap();
+    let read = muscle_face::pipeline::ReadOptions {
+        flow_neutral_points: Some(neutral),
+        ..muscle_face::pipeline::ReadOptions::default()
+    };
+    let input = muscle_face::pipeline::Input::Frames(folder.display().to_string());
+    let params = muscle_face::estimate::EstimateParams::default();
+    let direct = muscle_face::pipeline::Estimation::open(model.clone(), input, &read, &params, gpu::Backend::Cpu)
+        .and_then(|e| e.collect(&mut muscle_face::pipeline::Silent))
+        .unwrap();
+    for (shown, frame) in timeline.frames.iter().zip(&direct.frames) {
+        assert_eq!(shown.estimated, frame.result.muscles, "frame {}", shown.frame);
+    }
+}
+
+#[test]
 fn a_marker_sequence_shows_its_matching_and_a_swap_estimates_it_again_with_the_markers_exchanged() {
     let dialog = ScriptedDialog::default();
     let mut harness = editor(&dialog);

@@ -100,3 +100,4 @@ pub mod pipeline;
 pub mod refine;
 pub mod synthetic;
 pub mod tracks;
+pub mod video;

@@ -573,6 +573,25 @@ fn read_openface_lines(
     Ok(frames)
 }
 
+/// The points of frame `neutral` of the tracks file at `path` (the neutral frame's points for
+/// frames followed by optical flow; the file's other frames are not read past it). Fails
+/// naming the file when the frame has no rows or no points.
+pub fn read_neutral_points(path: &Path, neutral: usize, limits: ReadLimits) -> anyhow::Result<BTreeMap<u32, [f32; 2]>> {
+    let mut reader = TracksReader::open(path, limits)?;
+    while let Some(frame) = reader.next_frame()? {
+        if frame.frame == neutral {
+            if frame.points_px.is_empty() {
+                anyhow::bail!("{}: the neutral frame {neutral} has no points", path.display());
+            }
+            return Ok(frame.points_px);
+        }
+        if frame.frame > neutral {
+            break;
+        }
+    }
+    anyhow::bail!("{}: no rows of the neutral frame {neutral}", path.display())
+}
+
 #[cfg(test)]
 mod tests {
     use super::push_fixed;

@@ -118,7 +118,7 @@ pub fn photo_ui(ui: &mut egui::Ui, state: &EditorState, busy: bool, skin_cm: &[[
         if ui
             .add_enabled(!busy, egui::Button::new("Open a sequence…"))
             .on_hover_text(
-                "A folder of frames with markers, a tracks or OpenFace CSV, or a result folder that estimate wrote",
+                "A folder of frames or a video (MP4, MOV, …) with markers, or without them and with the neutral frame's landmarks beside them (neutral.csv in the folder, NAME.neutral.csv beside the video NAME.mp4), a tracks or OpenFace CSV, or a result folder that estimate wrote",
             )
             .clicked()
         {

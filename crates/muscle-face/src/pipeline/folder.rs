@@ -50,6 +50,8 @@ pub struct FrameRow {
     pub feature_error_px: f32,
     /// Feature points measured in it.
     pub feature_points_seen: usize,
+    /// Points the tracking followed (or the input gave) in it, of every vertex.
+    pub points_followed: usize,
     /// Solver steps taken.
     pub solver_steps: u32,
 }
@@ -88,6 +90,8 @@ pub struct Summary {
     pub mean_feature_error_px: f32,
     /// Frames not estimated.
     pub missing: MissingFrames,
+    /// Frames estimated but not to be trusted, with why (see [`super::unreliable_frames`]).
+    pub unreliable: Vec<(usize, String)>,
     /// Seconds spent estimating and writing the frames.
     pub frames_s: f64,
     /// Whether `frames/` was written.
@@ -212,6 +216,9 @@ pub fn write_folder(
     let mean_feature_error_px = rows.iter().map(|r| r.feature_error_px).sum::<f32>() / rows.len() as f32;
     let sequence = estimation.sequence();
     let (fit, params) = (sequence.fit(), sequence.params());
+    let followed: Vec<(usize, usize, f32)> =
+        rows.iter().map(|r| (r.frame, r.points_followed, r.feature_error_px)).collect();
+    let unreliable = super::unreliable_frames(&followed, fit.points);
     let report = serde_json::json!({
         "schema": ESTIMATE_SCHEMA,
         "input": input_name,
@@ -227,9 +234,10 @@ pub fn write_folder(
             "affine_residual_px": fit.affine_residual_px,
         },
         "mean_feature_point_error_px": mean_feature_error_px,
-        "per_frame": rows.iter().map(|r| serde_json::json!({"frame": r.frame, "feature_point_error_px": r.feature_error_px, "feature_points_seen": r.feature_points_seen, "solver_steps": r.solver_steps})).collect::<Vec<_>>(),
+        "per_frame": rows.iter().map(|r| serde_json::json!({"frame": r.frame, "feature_point_error_px": r.feature_error_px, "feature_points_seen": r.feature_points_seen, "points_followed": r.points_followed, "solver_steps": r.solver_steps})).collect::<Vec<_>>(),
         "frames_missing": missing.count,
         "missing_frames": missing.json(),
+        "unreliable_frames": unreliable.iter().map(|(frame, reason)| serde_json::json!({"frame": frame, "reason": reason})).collect::<Vec<_>>(),
         "missing_rows": match options.missing_rows { MissingRows::Omit => "omitted", MissingRows::Mark => "marked" },
         "marker_reacquisitions": estimation.marker_reacquisitions(),
         "neutral_markers": estimation.neutral_match().map(|m| {
@@ -262,6 +270,7 @@ pub fn write_folder(
         rows,
         mean_feature_error_px,
         missing,
+        unreliable,
         frames_s,
         wrote_frames: painter.is_some(),
     })
@@ -302,6 +311,7 @@ fn write_estimated(
                 frame: result.frame,
                 feature_error_px: result.feature_error_px,
                 feature_points_seen: result.feature_points_seen,
+                points_followed: points.points_px.len(),
                 solver_steps: result.solver_steps,
             };
             Ok((output, row))

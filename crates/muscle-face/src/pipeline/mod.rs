@@ -150,6 +150,41 @@ pub struct EstimatedFrame {
     pub result: FrameResult,
 }
 
+/// An estimated frame is unreliable when its tracking followed fewer than this share of the
+/// neutral frame's points: a hand over part of the face, a frame too dark, blurred or far
+/// moved for the flow to follow, markers lost. The frame is estimated from the rest.
+/// Measured on textured frames of a face the model did not make: at a full smile the flow
+/// itself leaves 14 % of the points out, a hand over a quarter of the face 34 %.
+pub const RELIABLE_POINTS_SHARE: f32 = 0.75;
+
+/// An estimated frame is unreliable, too, when its regenerated feature points miss the
+/// measured ones by more than this many times the sequence's median miss (and by a pixel
+/// more than it): points that were followed, but to the wrong place.
+pub const UNRELIABLE_ERROR_TIMES_MEDIAN: f32 = 3.0;
+
+/// The frames of a sequence not to be trusted, with why, in frame order, from each estimated
+/// frame's `(frame, points followed, feature-point error px)` and the neutral frame's count of
+/// points (see [`RELIABLE_POINTS_SHARE`] and [`UNRELIABLE_ERROR_TIMES_MEDIAN`]).
+pub fn unreliable_frames(frames: &[(usize, usize, f32)], neutral_points: usize) -> Vec<(usize, String)> {
+    let mut errors: Vec<f32> = frames.iter().map(|f| f.2).collect();
+    errors.sort_by(f32::total_cmp);
+    let median_px = errors.get(errors.len() / 2).copied().unwrap_or(0.0);
+    let error_limit_px = (UNRELIABLE_ERROR_TIMES_MEDIAN * median_px).max(median_px + 1.0);
+    frames
+        .iter()
+        .filter_map(|&(frame, followed, error_px)| {
+            let reason = if (followed as f32) < RELIABLE_POINTS_SHARE * neutral_points as f32 {
+                format!("{followed} of the neutral frame's {neutral_points} points followed")
+            } else if error_px > error_limit_px {
+                format!("regenerated feature points {error_px:.2} px from the measured, the sequence's median {median_px:.2} px")
+            } else {
+                return None;
+            };
+            Some((frame, reason))
+        })
+        .collect()
+}
+
 /// How the points of image frames are found.
 #[derive(Debug)]
 enum ImageTracking {
@@ -163,8 +198,8 @@ enum ImageTracking {
 #[derive(Debug)]
 struct MarkerSource {
     frames: MarkerFrames,
-    /// Frames still to read.
-    left: usize,
+    /// Frames still to read, when known.
+    left: Option<usize>,
     size: Option<(u32, u32)>,
     tracking: ImageTracking,
     skip_bad_frames: bool,
@@ -175,15 +210,21 @@ struct MarkerSource {
 
 #[derive(Debug)]
 enum MarkerFrames {
-    Files { paths: Vec<PathBuf>, next: usize },
+    Files {
+        paths: Vec<PathBuf>,
+        next: usize,
+    },
     Memory(VecDeque<(usize, image::RgbImage)>),
+    /// A video file, decoded as it is read (its length is not known beforehand).
+    Video(Box<crate::video::VideoFrames>),
 }
 
 impl MarkerSource {
     fn new(frames: MarkerFrames, tracking: ImageTracking, skip_bad_frames: bool) -> Self {
         let left = match &frames {
-            MarkerFrames::Files { paths, .. } => paths.len(),
-            MarkerFrames::Memory(images) => images.len(),
+            MarkerFrames::Files { paths, .. } => Some(paths.len()),
+            MarkerFrames::Memory(images) => Some(images.len()),
+            MarkerFrames::Video(_) => None,
         };
         Self { frames, left, size: None, tracking, skip_bad_frames, skipped: Vec::new(), current: None }
     }
@@ -202,8 +243,19 @@ impl MarkerSource {
                     *next += 1;
                     (k, frames::read_frame(path, k), format!("frame {k} ({})", path.display()))
                 }
+                // A video that cannot be decoded further stops the run: its later frames are
+                // not there to skip to.
+                MarkerFrames::Video(video) => {
+                    let k = video.frames_read();
+                    match video.next_frame()? {
+                        Some(image) => (k, Ok(image), format!("frame {k}")),
+                        None => return Ok(None),
+                    }
+                }
             };
-            self.left -= 1;
+            if let Some(left) = &mut self.left {
+                *left -= 1;
+            }
             match image {
                 Ok(image) => {
                     let size = (image.width(), image.height());
@@ -292,7 +344,7 @@ impl Source {
         match self {
             Source::Tracks(_) => None,
             Source::Frames(frames) => Some(frames.len()),
-            Source::Markers(source) => Some(source.left),
+            Source::Markers(source) => source.left,
         }
     }
 }
@@ -358,6 +410,12 @@ impl Estimation {
                 let info =
                     InputInfo { name: path.display().to_string(), default_out: stem_out(&path), paths: vec![path] };
                 (Source::Frames(frames.into_iter()), info)
+            }
+            Input::Frames(input) if crate::video::is_video(Path::new(&input)) => {
+                let path = PathBuf::from(&input);
+                let video = crate::video::VideoFrames::open(&path)?;
+                let info = InputInfo { name: input, default_out: stem_out(&path), paths: vec![path] };
+                (markers(MarkerFrames::Video(Box::new(video))), info)
             }
             Input::Frames(input) => {
                 let paths = frames::list_frames(&input)?;
