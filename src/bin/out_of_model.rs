@@ -117,13 +117,13 @@ fn scores(frames: &[EstimatedFrame], truth: &[Vec<Option<Vec2>>]) -> Result<[f32
 fn main() -> Result<()> {
     let args = Args::parse();
     let model = muscle_face::default_model()?;
-    let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("notice: {notice}"))?;
     let surface = model.face.tissue.surface_count();
     let rest = &model.face.tissue.rest_positions_cm[..surface];
     let test = OutOfModel::new(muscle_face::au_mesh::AuMesh::load_default()?, rest, model.camera)?;
     if let Some(out) = &args.write_textured {
         return write_textured(out, args.force, &model, &test);
     }
+    let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("notice: {notice}"))?;
     let feature_vertices: Vec<u32> = model.features.points.iter().map(|p| p.vertex).collect();
     println!(
         "py-feat's AU-to-mesh faces, {} frames a ramp, the model's camera; the neutral face is {:.2} cm from the model's on average",

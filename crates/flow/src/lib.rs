@@ -12,6 +12,6 @@ mod anchored;
 mod image;
 mod lucas_kanade;
 
-pub use anchored::AnchoredTracker;
+pub use anchored::{AnchoredTracker, MAX_INCOHERENCE_SHARE, NEAREST_POINTS};
 pub use image::{GreyImage, ImageError, Pyramid};
 pub use lucas_kanade::{LucasKanade, Prepared, Track, TrackStatus};

@@ -22,6 +22,9 @@ pub enum TrackStatus {
     /// Where it went, the window does not look like its window in the first image: their
     /// correlation is under [`LucasKanade::min_correlation`] (something else covers it now).
     Mismatched,
+    /// It moved unlike the points nearest it (see [`crate::AnchoredTracker`]): it matched a
+    /// look-alike elsewhere.
+    Incoherent,
 }
 
 /// One point's result.
