@@ -243,47 +243,63 @@ fn main() -> Result<()> {
     }
     println!();
     println!(
-        "Frames without markers: the same ramps rendered with a skin texture stuck to the skin, the neutral frame's 468 points given, the others followed by optical flow (`ReadOptions::flow_neutral_points`):"
+        "Frames without markers: the same ramps rendered with a skin texture stuck to the skin, the neutral frame's points given (all 468, or the 42 feature points alone) and followed by optical flow (`ReadOptions::flow_neutral_points`):"
     );
     println!();
     println!(
-        "| expression | points followed, mean px from the truth | points left out | regenerated, mean px (all 468) | no motion | head only | ratio to no motion |"
+        "| expression | neutral frame | points followed, mean px from the truth | points left out | regenerated, mean px (all 468) | no motion | head only | ratio to no motion |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|");
     let texture = muscle_face::out_of_model::skin_texture(model.camera.width_px(), model.camera.height_px());
-    let mut flow_totals = [0.0f32; 3];
-    for expression in EXPRESSIONS {
-        let truth = test.ramp(expression)?;
-        let images = muscle_face::out_of_model::textured_frames(
-            &test,
-            expression,
-            &model.face.tissue.surface.triangles,
-            &texture,
-            &mut renderer,
-        )?;
-        let neutral = muscle_face::out_of_model::as_points(&truth[..1], |_| true).remove(0).points_px;
-        let read = ReadOptions { flow_neutral_points: Some(neutral), ..ReadOptions::default() };
-        let frames = images.into_iter().enumerate().collect();
-        let input = Input::Images { name: format!("{} (textured frames)", expression.name), frames };
-        let estimation = Estimation::open(model.clone(), input, &read, &EstimateParams::default(), backend)?;
-        let Estimated { frames, .. } = estimation.collect(&mut Silent)?;
-        let Followed { mean_px: followed, left_out, .. } =
-            muscle_face::out_of_model::followed(frames.iter().map(|f| &f.points), &truth);
-        let [regenerated, no_motion, head] = scores(&frames, &truth)?;
-        for (total, value) in flow_totals.iter_mut().zip([followed, regenerated, no_motion]) {
-            *total += value / EXPRESSIONS.len() as f32;
+    for (label, feature_points_only) in [("all 468", false), ("42 feature points", true)] {
+        let mut flow_totals = [0.0f32; 3];
+        for expression in EXPRESSIONS {
+            let truth = test.ramp(expression)?;
+            let images = muscle_face::out_of_model::textured_frames(
+                &test,
+                expression,
+                &model.face.tissue.surface.triangles,
+                &texture,
+                &mut renderer,
+            )?;
+            let neutral = muscle_face::out_of_model::as_points(&truth[..1], |v| {
+                !feature_points_only || feature_vertices.contains(&v)
+            })
+            .remove(0)
+            .points_px;
+            let read = ReadOptions { flow_neutral_points: Some(neutral), ..ReadOptions::default() };
+            let frames = images.into_iter().enumerate().collect();
+            let input = Input::Images { name: format!("{} (textured frames)", expression.name), frames };
+            let estimation = Estimation::open(model.clone(), input, &read, &EstimateParams::default(), backend)?;
+            let Estimated { frames, .. } = estimation.collect(&mut Silent)?;
+            // Scored on the points given at the neutral frame.
+            let given_truth: Vec<Vec<Option<Vec2>>> = truth
+                .iter()
+                .map(|frame| {
+                    (0u32..)
+                        .zip(frame)
+                        .map(|(v, p)| p.filter(|_| !feature_points_only || feature_vertices.contains(&v)))
+                        .collect()
+                })
+                .collect();
+            let Followed { mean_px: followed, left_out, .. } =
+                muscle_face::out_of_model::followed(frames.iter().map(|f| &f.points), &given_truth);
+            let [regenerated, no_motion, head] = scores(&frames, &truth)?;
+            for (total, value) in flow_totals.iter_mut().zip([followed, regenerated, no_motion]) {
+                *total += value / EXPRESSIONS.len() as f32;
+            }
+            println!(
+                "| {} | {label} | {followed:.2} | {left_out} | {regenerated:.2} | {no_motion:.2} | {head:.2} | {:.2} |",
+                expression.name,
+                regenerated / no_motion
+            );
         }
+        let [followed, regenerated, no_motion] = flow_totals;
         println!(
-            "| {} | {followed:.2} | {left_out} | {regenerated:.2} | {no_motion:.2} | {head:.2} | {:.2} |",
-            expression.name,
+            "| **mean** | {label} | {followed:.2} | | **{regenerated:.2}** | {no_motion:.2} | | **{:.2}** |",
             regenerated / no_motion
         );
     }
-    let [followed, regenerated, no_motion] = flow_totals;
-    println!(
-        "| **mean** | {followed:.2} | | **{regenerated:.2}** | {no_motion:.2} | | **{:.2}** |",
-        regenerated / no_motion
-    );
     println!();
     println!(
         "Action units at the full frame, given every point (intensity 0–5; listed from 1; the truth is each at 1 on py-feat's scale):"
