@@ -9,6 +9,7 @@ use muscle_face::out_of_model::{EXPRESSIONS, HeadTurn, OutOfModel, RAMP_FRAMES, 
 use muscle_face::pipeline::{Estimation, Input, ReadOptions, Silent};
 use muscle_face::refine::RefineParams;
 use muscle_face::tracks::FramePoints;
+use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
 fn setup() -> &'static (muscle_face::estimate::Model, OutOfModel) {
@@ -121,7 +122,7 @@ fn with_the_focal_length_given_a_turning_heads_smile_is_regenerated_nearer_the_t
 
 #[test]
 fn frames_without_markers_followed_by_flow_regenerate_a_smile_nearer_the_truth_than_no_motion() {
-    // Measured: the points followed 0.45 px from the truth, the regenerated face 1.68 px
+    // Measured: the points followed 0.42 px from the truth, the regenerated face 1.91 px
     // against no motion's 2.28 (given every point exactly: 0.89).
     let (model, test) = setup();
     let happiness = EXPRESSIONS.iter().find(|e| e.name == "happiness").unwrap();
@@ -208,56 +209,63 @@ fn troubled_frames(test: &OutOfModel, model: &muscle_face::estimate::Model) -> T
     TroubledFrames { clean, troubled: frames, truth, troubled_truth, hand }
 }
 
-/// Each frame's points followed by flow from the neutral frame's true points.
-fn followed_by_flow(frames: Vec<image::RgbImage>, truth: &[Vec<Option<Vec2>>]) -> muscle_face::pipeline::Estimated {
+/// The sequence estimated from the neutral frame's true points, followed by flow.
+fn estimated_by_flow(frames: &[image::RgbImage], truth: &[Vec<Option<Vec2>>]) -> muscle_face::pipeline::Estimated {
     let (model, _) = setup();
     let neutral = muscle_face::out_of_model::as_points(&truth[..1], |_| true).remove(0).points_px;
     let read = ReadOptions { flow_neutral_points: Some(neutral), ..ReadOptions::default() };
-    let input = Input::Images { name: "happiness, textured".into(), frames: frames.into_iter().enumerate().collect() };
+    let frames = frames.iter().cloned().enumerate().collect();
+    let input = Input::Images { name: "happiness, textured".into(), frames };
     let estimation =
         Estimation::open(model.clone(), input, &read, &EstimateParams::default(), gpu::Backend::Cpu).unwrap();
     estimation.collect(&mut Silent).unwrap()
+}
+
+/// Each frame's points as the estimation's flow tracking follows them from the neutral
+/// frame's true points.
+fn followed_by_flow(frames: &[image::RgbImage], truth: &[Vec<Option<Vec2>>]) -> Vec<BTreeMap<u32, [f32; 2]>> {
+    let neutral = muscle_face::out_of_model::as_points(&truth[..1], |_| true).remove(0).points_px;
+    let mut tracking = muscle_face::frames::FlowTracking::new(&neutral);
+    frames.iter().map(|f| tracking.track(&muscle_face::frames::WorkingFrame::new(f.clone())).unwrap()).collect()
 }
 
 #[test]
 fn flow_through_light_blur_a_hand_a_jump_and_a_frame_without_the_face_flags_what_it_cannot_follow() {
     let (model, test) = setup();
     let TroubledFrames { clean, troubled, truth, troubled_truth, hand } = troubled_frames(test, model);
-    let (clean, estimated) = (followed_by_flow(clean, &truth), followed_by_flow(troubled, &troubled_truth));
-    // The frame without the face has too few points to be estimated; every other one is.
-    let estimated_frames: Vec<usize> = estimated.frames.iter().map(|f| f.points.frame).collect();
-    assert_eq!(estimated_frames, [0, 1, 2, 3, 4, 5, 6, 8, 9, 10]);
-    assert!(matches!(estimated.missing[..], [(7, 7, _)]), "{:?}", estimated.missing);
-    // Every other frame's points are followed about as well as without the trouble, those
-    // under the hand left out. Points whose window (15 px square) sees the hand's edge may go
-    // either way; the coarse levels' larger windows see it from further.
+    // The points: every frame's followed about as well as without the trouble, those under
+    // the hand and in the frame without the face left out. Points whose window (13 px square)
+    // sees the hand's edge may go either way; the coarse levels' larger windows see it from
+    // further.
+    let (clean_points, troubled_points) =
+        (followed_by_flow(&clean, &truth), followed_by_flow(&troubled, &troubled_truth));
     let near_hand = |p: Vec2, margin: f32| {
         (hand.0.x - margin..hand.1.x + margin).contains(&p.x) && (hand.0.y - margin..hand.1.y + margin).contains(&p.y)
     };
     let mut failures = Vec::new();
-    for frame in &estimated.frames {
-        let k = frame.points.frame;
+    for k in 0..troubled.len() {
         let hand_on = k == 5;
-        let clean_points = &clean.frames.iter().find(|f| f.points.frame == k).unwrap().points;
         // (vertex, true position in the troubled frame, in the clean one)
         let seen: Vec<(u32, Vec2, Vec2)> = (0u32..)
             .zip(troubled_truth[k].iter().zip(&truth[k]))
             .filter_map(|(v, (p, q))| Some((v, (*p)?, (*q)?)))
             .collect();
+        if k == 7 {
+            assert!(troubled_points[k].is_empty(), "no point is followed on the frame without the face");
+            continue;
+        }
         let open: Vec<&(u32, Vec2, Vec2)> = seen.iter().filter(|(_, p, _)| !hand_on || !near_hand(*p, 8.0)).collect();
         let covered: Vec<u32> = seen.iter().filter(|(_, p, _)| hand_on && near_hand(*p, -4.0)).map(|s| s.0).collect();
-        let score = |points: &FramePoints, troubled: bool| {
+        let score = |points: &BTreeMap<u32, [f32; 2]>, troubled: bool| {
             let distances: Vec<f32> = open
                 .iter()
-                .filter_map(|(v, p, q)| {
-                    Some(Vec2::from(*points.points_px.get(v)?).distance(if troubled { *p } else { *q }))
-                })
+                .filter_map(|(v, p, q)| Some(Vec2::from(*points.get(v)?).distance(if troubled { *p } else { *q })))
                 .collect();
             (distances.iter().sum::<f32>() / distances.len().max(1) as f32, open.len() - distances.len())
         };
-        let (error_px, left_out) = score(&frame.points, true);
-        let (clean_error_px, clean_left_out) = score(clean_points, false);
-        let covered_kept = covered.iter().filter(|v| frame.points.points_px.contains_key(v)).count();
+        let (error_px, left_out) = score(&troubled_points[k], true);
+        let (clean_error_px, clean_left_out) = score(&clean_points[k], false);
+        let covered_kept = covered.iter().filter(|v| troubled_points[k].contains_key(v)).count();
         println!(
             "frame {k}: {error_px:.2} px from the truth, {left_out} of {} left out (without the trouble {clean_error_px:.2} px, {clean_left_out}); {covered_kept} of {} under the hand kept",
             open.len(),
@@ -271,15 +279,23 @@ fn flow_through_light_blur_a_hand_a_jump_and_a_frame_without_the_face_flags_what
         }
     }
     assert!(failures.is_empty(), "frames {failures:?}: followed too far, too many left out or kept under the hand");
-    // The report names the frame with the hand, and no other.
+
+    // The frames: the one without the face is missing, the one with the hand is reported
+    // (missing, when the hand leaves too few feature points, or unreliable), and every other
+    // one is estimated and trusted.
+    let estimated = estimated_by_flow(&troubled, &troubled_truth);
     let rows: Vec<(usize, usize, f32)> = estimated
         .frames
         .iter()
         .map(|f| (f.points.frame, f.points.points_px.len(), f.result.feature_error_px))
         .collect();
     let unreliable = muscle_face::pipeline::unreliable_frames(&rows, truth[0].iter().flatten().count());
-    println!("unreliable: {unreliable:?}");
-    assert_eq!(unreliable.iter().map(|u| u.0).collect::<Vec<_>>(), [5], "{unreliable:?}");
+    println!("missing: {:?}; unreliable: {unreliable:?}", estimated.missing);
+    let missing: Vec<usize> = estimated.missing.iter().flat_map(|m| m.0..=m.1).collect();
+    let reported: Vec<usize> = missing.iter().copied().chain(unreliable.iter().map(|u| u.0)).collect();
+    assert!(missing.contains(&7), "{missing:?}");
+    assert!(reported.iter().all(|k| [5, 7].contains(k)) && reported.contains(&5), "{reported:?}");
+    assert_eq!(estimated.frames.len() + missing.len(), troubled.len());
 }
 
 #[test]

@@ -55,8 +55,15 @@ pub const MIN_CORRELATION: f32 = 0.8;
 /// The tracker's parameters; [`LucasKanade::default`] gives the values it was measured with.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LucasKanade {
-    /// The window is `2 r + 1` px square at every level.
+    /// The window is `2 r + 1` px square at the coarser levels.
     pub window_radius_px: usize,
+    /// The window's `r` at the finest level. Measured on textured faces making expressions
+    /// their model did not make (`out_of_model`'s markerless block, `tools/flow_compare.py`):
+    /// with r = 4, 5, 6, 7, 8, 9 the points kept were 0.60, 0.64, 0.68, 0.74, 0.78, 0.83 px from
+    /// the truth and 14.8, 13.4, 12.7, 12.4, 12.0, 12.0 % were left out; the regenerated face
+    /// was 2.75, 2.75, 2.42, 2.42, 2.41, 2.42 px from it. A smaller window deforms less with the
+    /// skin but holds less texture.
+    pub finest_window_radius_px: usize,
     /// Pyramid levels used (the pyramids may have more).
     pub levels: usize,
     /// Gauss–Newton steps per level at most.
@@ -81,6 +88,7 @@ impl Default for LucasKanade {
     fn default() -> Self {
         Self {
             window_radius_px: 7,
+            finest_window_radius_px: 6,
             levels: 4,
             max_iterations: 20,
             epsilon_px: 0.01,
@@ -105,6 +113,8 @@ struct Template {
     gradient_sum: Vec2,
     /// The standard deviation of its values.
     deviation: f32,
+    /// Its radius (px): it is `2 r + 1` px square.
+    radius: usize,
     inverse_tensor: Mat2,
     min_eigenvalue: f32,
 }
@@ -290,7 +300,7 @@ impl LucasKanade {
                 let centre = at + carried + step_total;
                 let step = template.inverse_tensor * self.mismatch(template, image, centre);
                 let next = centre + step;
-                if !next.is_finite() || !image.contains(next, -(self.window_radius_px as f32)) {
+                if !next.is_finite() || !image.contains(next, -(template.radius as f32)) {
                     // A coarse level whose window wanders off the image (its window spans
                     // much of the image there) is left out; the finer levels go on.
                     if level > 0 {
@@ -324,7 +334,7 @@ impl LucasKanade {
     /// The window of `from`'s level `level` about `at`: values less their mean, gradients, and
     /// the structure tensor's inverse and smaller eigenvalue (per pixel).
     fn template(&self, from: &Pyramid, level: usize, at: Vec2) -> Template {
-        let r = self.window_radius_px;
+        let r = if level == 0 { self.finest_window_radius_px } else { self.window_radius_px };
         let count = (2 * r + 1) * (2 * r + 1);
         let (mut values, mut gradients) = (vec![0.0f32; count], vec![Vec2::ZERO; count]);
         let (gx, gy) = from.gradients(level);
@@ -345,14 +355,23 @@ impl LucasKanade {
         let min_eigenvalue = (half_trace - (0.25 * (xx - yy).powi(2) + xy * xy).sqrt()) / count as f32;
         let inverse_tensor = if tensor.determinant().abs() > 1e-9 { tensor.inverse() } else { Mat2::ZERO };
         let deviation = (values.iter().map(|v| v * v).sum::<f32>() / count as f32).sqrt();
-        Template { values, gradients, value_gradient, gradient_sum, deviation, inverse_tensor, min_eigenvalue }
+        Template {
+            values,
+            gradients,
+            value_gradient,
+            gradient_sum,
+            deviation,
+            radius: r,
+            inverse_tensor,
+            min_eigenvalue,
+        }
     }
 
     /// The correlation of `template` and the window of `image` about `centre` (1: the same
     /// but for brightness and contrast; 0 for a window with no contrast).
     fn correlation(&self, template: &Template, image: &GreyImage, centre: Vec2) -> f32 {
         let (mut sum, mut squares, mut product) = (0.0f32, 0.0f32, 0.0f32);
-        for_window(image, centre, self.window_radius_px, |k, w| {
+        for_window(image, centre, template.radius, |k, w| {
             sum += w;
             squares += w * w;
             product += w * template.values[k];
@@ -370,7 +389,7 @@ impl LucasKanade {
     /// brightness and of contrast between the frames (the light turned down or up).
     fn mismatch(&self, template: &Template, image: &GreyImage, centre: Vec2) -> Vec2 {
         let (mut sum, mut squares, mut weighted) = (0.0f32, 0.0f32, Vec2::ZERO);
-        for_window(image, centre, self.window_radius_px, |k, w| {
+        for_window(image, centre, template.radius, |k, w| {
             sum += w;
             squares += w * w;
             weighted += w * template.gradients[k];
