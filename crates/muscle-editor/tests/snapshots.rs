@@ -1,6 +1,7 @@
 //! The main screens rendered through wgpu and compared with their snapshots in
 //! `tests/snapshots/` (with a small colour tolerance): the face with a preset and its muscle
-//! lines, a photograph pair estimated and shown side by side, and a sequence on the timeline.
+//! lines, a photograph pair estimated and shown side by side, a sequence on the timeline (with
+//! markers, and without: followed by flow).
 //! `UPDATE_SNAPSHOTS=1 cargo test -p muscle-editor --test snapshots` rewrites them; look at
 //! them before committing.
 //!
@@ -9,7 +10,9 @@
 
 mod common;
 
-use common::{ScriptedDialog, model_and_presets, open_file, setup, wait_until_done};
+use common::{
+    ScriptedDialog, markerless_happiness, model_and_presets, open_file, scratch_folder, setup, wait_until_done,
+};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::{Harness, SnapshotOptions};
 use face::MuscleVector;
@@ -112,4 +115,18 @@ fn a_marker_sequences_matching_on_its_neutral_frame() {
     harness.state_mut().apply(&ctx, Command::PickMarkerSwap { slot: 1, vertex: Some(57) });
     wait_until_done(&mut harness);
     snapshot(&mut harness, "marker_matching");
+}
+
+#[test]
+fn a_sequence_without_markers_on_the_timeline() {
+    let folder = scratch_folder("snapshot-markerless");
+    markerless_happiness(&folder);
+    let dialog = ScriptedDialog::default();
+    let Some(mut harness) = editor(&dialog) else { return };
+    open_file(&mut harness, &dialog, "Open sequence", &folder);
+    wait_until_done(&mut harness);
+    harness.state_mut().apply(&egui::Context::default(), Command::SetFrame(10));
+    harness.state_mut().apply(&egui::Context::default(), Command::DismissMessage);
+    wait_until_done(&mut harness);
+    snapshot(&mut harness, "sequence_without_markers");
 }

@@ -233,30 +233,10 @@ fn a_sequence_opens_on_the_timeline_keeps_an_edit_and_exports_curves_and_animati
 
 #[test]
 fn a_folder_of_frames_without_markers_opens_with_its_neutral_landmarks_and_smiles() {
-    // Frames of a face the model did not make (py-feat's happiness ramp) with a skin texture
-    // and no markers, and the neutral frame's landmarks beside them as neutral.csv.
     let folder = scratch_folder("markerless");
+    common::markerless_happiness(&folder);
     let (model, _) = model_and_presets();
     let surface = model.face.tissue.surface_count();
-    let test = muscle_face::out_of_model::OutOfModel::new(
-        muscle_face::au_mesh::AuMesh::load_default().unwrap(),
-        &model.face.tissue.rest_positions_cm[..surface],
-        model.camera,
-    )
-    .unwrap();
-    let happiness = muscle_face::out_of_model::EXPRESSIONS.iter().find(|e| e.name == "happiness").unwrap();
-    let texture = muscle_face::out_of_model::skin_texture(model.camera.width_px(), model.camera.height_px());
-    let mut renderer = render::Renderer::new(gpu::Backend::Cpu);
-    let triangles = &model.face.tissue.surface.triangles;
-    let images =
-        muscle_face::out_of_model::textured_frames(&test, happiness, triangles, &texture, &mut renderer).unwrap();
-    for (k, image) in images.iter().enumerate() {
-        image.save(folder.join(format!("frame_{k:04}.png"))).unwrap();
-    }
-    let neutral = muscle_face::out_of_model::as_points(&test.ramp(happiness).unwrap()[..1], |_| true).remove(0);
-    let rows = muscle_face::tracks::tracks_csv_rows(0, neutral.points_px.iter().map(|(&v, &p)| (v, Some(p))));
-    std::fs::write(folder.join("neutral.csv"), format!("{}{rows}", muscle_face::tracks::TRACKS_CSV_HEADER)).unwrap();
-
     let dialog = ScriptedDialog::default();
     let mut harness = editor(&dialog);
     open_file(&mut harness, &dialog, "Open sequence", &folder);
