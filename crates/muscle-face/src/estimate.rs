@@ -308,6 +308,8 @@ pub struct Sequence {
     /// vertex on its neutral pixel's ray at the model's depth.
     pose_rest_cm: Vec<[f32; 3]>,
     neighbours: BTreeMap<u32, Vec<(u32, f32)>>,
+    /// The same for the stable vertices the head pose is fitted on.
+    stable_neighbours: BTreeMap<u32, Vec<(u32, f32)>>,
     /// The last settled state, its muscle vector and its feature displacements (neutral
     /// image, px, in the refinement's vertex order).
     state: Option<Anchor>,
@@ -515,6 +517,7 @@ impl Sequence {
             &needed,
             refine_params,
         );
+        let stable_neighbours = feature_neighbours(face, &STABLE_VERTICES, params.interpolation_radius_cm);
         Ok(Self {
             smoother: params.smoothing.map(OneEuro::new),
             params: params.clone(),
@@ -527,6 +530,7 @@ impl Sequence {
             neutral_pose,
             pose_rest_cm,
             neighbours,
+            stable_neighbours,
             state: None,
             refinement,
         })
@@ -672,12 +676,42 @@ impl Sequence {
             .collect()
     }
 
+    /// `points` with a stand-in for each stable vertex they miss that the neutral frame
+    /// measured: its neutral point moved as its nearest measured neighbours moved (image
+    /// px). The head pose is then fitted on the same points every frame: one point fewer
+    /// tilts it (on py-feat's happiness followed by flow, a cheek vertex the flow left out of
+    /// one frame made the estimate there jump by 0.4 in three muscles).
+    fn with_stable_stand_ins(&self, points: &BTreeMap<u32, Vec2>) -> BTreeMap<u32, Vec2> {
+        let mut all = points.clone();
+        for &v in &STABLE_VERTICES {
+            let Some(&neutral) = self.neutral_px.get(&v).filter(|_| !points.contains_key(&v)) else { continue };
+            let (mut sum, mut weight) = (Vec2::ZERO, 0.0);
+            let near = self
+                .stable_neighbours
+                .get(&v)
+                .into_iter()
+                .flatten()
+                .filter_map(|&(u, d_cm)| Some((*points.get(&u)? - *self.neutral_px.get(&u)?, d_cm)));
+            for (moved_px, d_cm) in near.take(self.params.interpolation_neighbours) {
+                let w = 1.0 / (d_cm * d_cm).max(1e-4);
+                sum += w * moved_px;
+                weight += w;
+            }
+            if weight > 0.0 {
+                all.insert(v, neutral + sum / weight);
+            }
+        }
+        all
+    }
+
     /// Head pose and muscle vector of one frame: the networks' estimate, refined from
     /// `anchor` (see [`crate::refine`]) and smoothed; the pose fitted to `pose_shape_cm`.
     fn prepare(&mut self, input: &FrameInput, anchor: &Anchor, pose_shape_cm: &[[f32; 3]]) -> Prepared {
         let points: BTreeMap<u32, Vec2> = input.points.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect();
-        let pose = fit_head_pose(pose_shape_cm, &points, Some(&self.neutral_pose), &self.params, &self.model.camera)
-            .unwrap_or(self.neutral_pose);
+        let pose_points = self.with_stable_stand_ins(&points);
+        let pose =
+            fit_head_pose(pose_shape_cm, &pose_points, Some(&self.neutral_pose), &self.params, &self.model.camera)
+                .unwrap_or(self.neutral_pose);
         let head_motion = self.neutral_pose.motion_to(&pose);
         let rest = &self.model.face.tissue.rest_positions_cm;
         let measured = |v: u32| -> Option<Vec2> {
