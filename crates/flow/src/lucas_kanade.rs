@@ -75,9 +75,10 @@ pub struct LucasKanade {
     pub min_eigenvalue: f32,
     /// The largest round-trip error [`LucasKanade::track_checked`] accepts (px). Measured on
     /// textured faces making expressions their model did not make (`out_of_model`'s
-    /// markerless block): 0.5 px left 15 % of the point-frames out and the regenerated face
-    /// was 0.67 of no motion's error from the truth, 1 px 10.5 % and 0.57, 2 px 0.54 (the
-    /// points followed 0.63, 0.70 and 0.76 px from the truth).
+    /// markerless block, with a 15 px window at every level and no correlation check): 0.5 px
+    /// left 15 % of the point-frames out and the regenerated face was 0.67 of no motion's
+    /// error from the truth, 1 px 10.5 % and 0.57, 2 px 0.54 (the points followed 0.63, 0.70
+    /// and 0.76 px from the truth).
     pub max_round_trip_px: f32,
     /// The smallest correlation (−1 to 1) of a point's window in the first image and where it
     /// went, below which the point is [`TrackStatus::Mismatched`].
@@ -188,6 +189,8 @@ impl LucasKanade {
     /// Tracks `points` (px in `from`'s image) into `to`'s image, over the threads; `guesses`,
     /// when given, are where each is expected (px), e.g. the last frame's motion carried on.
     pub fn track(&self, from: &Pyramid, to: &Pyramid, points: &[Vec2], guesses: Option<&[Vec2]>) -> Vec<Track> {
+        // Each point's windows made and used at once: kept for every point first (as
+        // `prepare` does), they made a single track 1.8 times slower.
         points
             .par_iter()
             .enumerate()
@@ -246,7 +249,7 @@ impl LucasKanade {
         forward
     }
 
-    /// The levels `from` and `to` both have, of those asked for.
+    /// The levels `pyramid` has, of those asked for.
     fn levels_in(&self, pyramid: &Pyramid) -> usize {
         self.levels.max(1).min(pyramid.len())
     }
