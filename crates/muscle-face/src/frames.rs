@@ -530,14 +530,12 @@ pub struct FlowTracking {
     /// The neutral frame's points (px of the input frame), by vertex.
     neutral_px: Vec<(u32, Vec2)>,
     tracker: Option<flow::AnchoredTracker>,
-    /// Points left out of the last frame.
-    pub flagged: usize,
 }
 
 impl FlowTracking {
     /// Follows `neutral_px` (px of the input frame, by vertex) from the neutral frame on.
     pub fn new(neutral_px: &std::collections::BTreeMap<u32, [f32; 2]>) -> Self {
-        Self { neutral_px: neutral_px.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect(), tracker: None, flagged: 0 }
+        Self { neutral_px: neutral_px.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect(), tracker: None }
     }
 
     /// The points of the next frame at its working size (px of `frame`), by vertex; the
@@ -562,7 +560,6 @@ impl FlowTracking {
             return Ok(self.neutral_px.iter().zip(points).map(|((v, _), p)| (*v, (p + half).to_array())).collect());
         };
         let tracks = tracker.track(grey);
-        self.flagged = tracks.iter().filter(|t| !t.is_tracked()).count();
         Ok(self
             .neutral_px
             .iter()

@@ -285,10 +285,10 @@ impl MarkerSource {
     fn next_frame(&mut self) -> Result<Option<FramePoints>> {
         let Some((k, image, name)) = self.read()? else { return Ok(None) };
         let working = WorkingFrame::new(image);
-        let image = &working.image;
-        let view = markers::RgbView::new(image.width() as usize, image.height() as usize, image.as_raw())?;
         let tracked = match &mut self.tracking {
             ImageTracking::Markers(tracking) => {
+                let image = &working.image;
+                let view = markers::RgbView::new(image.width() as usize, image.height() as usize, image.as_raw())?;
                 let neutral = tracking.neutral_match.is_none();
                 let tracked = tracking.track(view).with_context(|| name)?;
                 if neutral && let Some(matching) = &mut tracking.neutral_match {
