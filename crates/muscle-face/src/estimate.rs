@@ -337,6 +337,18 @@ fn feature_neighbours(face: &Face, needed: &[u32], radius_cm: f32) -> BTreeMap<u
         .collect()
 }
 
+/// The mean of `near`'s motions (px), each weighed by the inverse square of its distance
+/// (cm); `None` when there are none.
+fn inverse_square_mean(near: impl Iterator<Item = (Vec2, f32)>) -> Option<Vec2> {
+    let (mut sum, mut weight) = (Vec2::ZERO, 0.0);
+    for (moved_px, d_cm) in near {
+        let w = 1.0 / (d_cm * d_cm).max(1e-4);
+        sum += w * moved_px;
+        weight += w;
+    }
+    (weight > 0.0).then(|| sum / weight)
+}
+
 /// Whether feature vertex `v` is measured or has a measured neighbour (see
 /// [`feature_neighbours`]).
 fn is_covered(neighbours: &BTreeMap<u32, Vec<(u32, f32)>>, v: &u32, measured: impl Fn(u32) -> bool) -> bool {
@@ -685,20 +697,14 @@ impl Sequence {
         let mut all = points.clone();
         for &v in &STABLE_VERTICES {
             let Some(&neutral) = self.neutral_px.get(&v).filter(|_| !points.contains_key(&v)) else { continue };
-            let (mut sum, mut weight) = (Vec2::ZERO, 0.0);
             let near = self
                 .stable_neighbours
                 .get(&v)
                 .into_iter()
                 .flatten()
                 .filter_map(|&(u, d_cm)| Some((*points.get(&u)? - *self.neutral_px.get(&u)?, d_cm)));
-            for (moved_px, d_cm) in near.take(self.params.interpolation_neighbours) {
-                let w = 1.0 / (d_cm * d_cm).max(1e-4);
-                sum += w * moved_px;
-                weight += w;
-            }
-            if weight > 0.0 {
-                all.insert(v, neutral + sum / weight);
+            if let Some(moved_px) = inverse_square_mean(near.take(self.params.interpolation_neighbours)) {
+                all.insert(v, neutral + moved_px);
             }
         }
         all
@@ -719,14 +725,8 @@ impl Sequence {
             Some(head_motion.neutral_image_point(Vec3::from(rest[v as usize]), q, p) - q)
         };
         let interpolated = |v: u32| -> Option<Vec2> {
-            let (mut sum, mut weight) = (Vec2::ZERO, 0.0);
             let near = self.neighbours.get(&v)?.iter().filter_map(|&(u, d)| Some((measured(u)?, d)));
-            for (d_px, d_cm) in near.take(self.params.interpolation_neighbours) {
-                let w = 1.0 / (d_cm * d_cm).max(1e-4);
-                sum += w * d_px;
-                weight += w;
-            }
-            (weight > 0.0).then(|| sum / weight)
+            inverse_square_mean(near.take(self.params.interpolation_neighbours))
         };
         // A feature point the frame does not measure (not on the neutral frame, or lost in this
         // one) moves with its measured neighbours.
