@@ -2,7 +2,6 @@
 //! each, and how well the estimator's vectors tell the action units of faces it did not make.
 
 use face::MuscleVector;
-use muscle_face::au_mesh::AuMesh;
 use muscle_face::aus::{ACTION_UNITS, AuMap, MAX_INTENSITY};
 use muscle_face::estimate::EstimateParams;
 use muscle_face::out_of_model::{EXPRESSIONS, OutOfModel};
@@ -79,9 +78,7 @@ fn the_happiness_preset_is_a_cheek_raiser_and_a_lip_corner_puller() {
 #[test]
 fn on_faces_the_model_did_not_make_the_estimated_action_units_are_printed_and_a_smile_pulls_the_lip_corners() {
     let model = model();
-    let surface = model.face.tissue.surface_count();
-    let rest = model.face.tissue.rest_positions_cm[..surface].to_vec();
-    let test = OutOfModel::new(AuMesh::load_default().unwrap(), &rest, model.camera).unwrap();
+    let test = OutOfModel::of_model(&model).unwrap();
     let map = AuMap::new(&model.face.layout);
     for expression in EXPRESSIONS {
         let truth = test.ramp(expression).unwrap();

@@ -183,10 +183,7 @@ fn the_neutral_markers_of_faces_not_shaped_like_the_model_are_all_matched() {
 #[test]
 fn marker_frames_of_a_face_the_model_did_not_make_are_accepted_with_every_marker_matched() {
     let model = muscle_face::default_model().unwrap();
-    let surface = model.face.tissue.surface_count();
-    let rest = model.face.tissue.rest_positions_cm[..surface].to_vec();
-    let map = muscle_face::au_mesh::AuMesh::load_default().unwrap();
-    let test = muscle_face::out_of_model::OutOfModel::new(map, &rest, model.camera).unwrap();
+    let test = muscle_face::out_of_model::OutOfModel::of_model(&model).unwrap();
     let vertices: Vec<u32> = model.features.points.iter().map(|p| p.vertex).collect();
     let happiness = &muscle_face::out_of_model::EXPRESSIONS[0];
     let mut renderer = render::Renderer::new(gpu::Backend::Cpu);

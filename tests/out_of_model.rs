@@ -16,9 +16,7 @@ fn setup() -> &'static (muscle_face::estimate::Model, OutOfModel) {
     static SETUP: OnceLock<(muscle_face::estimate::Model, OutOfModel)> = OnceLock::new();
     SETUP.get_or_init(|| {
         let model = muscle_face::default_model().unwrap();
-        let surface = model.face.tissue.surface_count();
-        let rest = model.face.tissue.rest_positions_cm[..surface].to_vec();
-        let test = OutOfModel::new(AuMesh::load_default().unwrap(), &rest, model.camera).unwrap();
+        let test = OutOfModel::of_model(&model).unwrap();
         (model, test)
     })
 }

@@ -117,9 +117,7 @@ fn scores(frames: &[EstimatedFrame], truth: &[Vec<Option<Vec2>>]) -> Result<[f32
 fn main() -> Result<()> {
     let args = Args::parse();
     let model = muscle_face::default_model()?;
-    let surface = model.face.tissue.surface_count();
-    let rest = &model.face.tissue.rest_positions_cm[..surface];
-    let test = OutOfModel::new(muscle_face::au_mesh::AuMesh::load_default()?, rest, model.camera)?;
+    let test = OutOfModel::of_model(&model)?;
     if let Some(out) = &args.write_textured {
         return write_textured(out, args.force, &model, &test);
     }

@@ -125,6 +125,13 @@ impl OutOfModel {
         Ok(Self { map, vertices: rest_cm.len(), scale, shift_cm, camera, shape_difference_cm })
     }
 
+    /// The shipped map's faces ([`AuMesh::load_default`]) placed on `model`'s rest skin and
+    /// seen through its camera.
+    pub fn of_model(model: &crate::estimate::Model) -> Result<Self> {
+        let surface = model.face.tissue.surface_count();
+        Self::new(AuMesh::load_default()?, &model.face.tissue.rest_positions_cm[..surface], model.camera)
+    }
+
     /// The face of `aus` in the model's space (cm), one position per vertex of the model.
     pub fn face_cm(&self, aus: &[(&str, f32)]) -> Result<Vec<[f32; 3]>> {
         let mesh = self.map.mesh(aus)?;

@@ -88,13 +88,7 @@ pub fn open_file(harness: &mut Harness<'_, EditorApp>, dialog: &ScriptedDialog, 
 /// `neutral.csv`: a markerless sequence.
 pub fn markerless_happiness(folder: &Path) {
     let (model, _) = model_and_presets();
-    let surface = model.face.tissue.surface_count();
-    let test = muscle_face::out_of_model::OutOfModel::new(
-        muscle_face::au_mesh::AuMesh::load_default().unwrap(),
-        &model.face.tissue.rest_positions_cm[..surface],
-        model.camera,
-    )
-    .unwrap();
+    let test = muscle_face::out_of_model::OutOfModel::of_model(model).unwrap();
     let happiness = muscle_face::out_of_model::EXPRESSIONS.iter().find(|e| e.name == "happiness").unwrap();
     let texture = muscle_face::out_of_model::skin_texture(model.camera.width_px(), model.camera.height_px());
     let mut renderer = render::Renderer::new(gpu::Backend::Cpu);
