@@ -249,37 +249,28 @@ fn main() -> Result<()> {
     );
     println!("|---|---|---|---|---|---|---|---|");
     let texture = muscle_face::out_of_model::skin_texture(model.camera.width_px(), model.camera.height_px());
+    // Each expression's frames, rendered once for both neutral inputs.
+    let textured = EXPRESSIONS
+        .iter()
+        .map(|expression| {
+            let triangles = &model.face.tissue.surface.triangles;
+            muscle_face::out_of_model::textured_frames(&test, expression, triangles, &texture, &mut renderer)
+        })
+        .collect::<Result<Vec<_>>>()?;
     for (label, feature_points_only) in [("all 468", false), ("42 feature points", true)] {
+        let given = |v: u32| !feature_points_only || feature_vertices.contains(&v);
         let mut flow_totals = [0.0f32; 3];
-        for expression in EXPRESSIONS {
+        for (expression, images) in EXPRESSIONS.iter().zip(&textured) {
             let truth = test.ramp(expression)?;
-            let images = muscle_face::out_of_model::textured_frames(
-                &test,
-                expression,
-                &model.face.tissue.surface.triangles,
-                &texture,
-                &mut renderer,
-            )?;
-            let neutral = muscle_face::out_of_model::as_points(&truth[..1], |v| {
-                !feature_points_only || feature_vertices.contains(&v)
-            })
-            .remove(0)
-            .points_px;
+            let neutral = muscle_face::out_of_model::as_points(&truth[..1], given).remove(0).points_px;
             let read = ReadOptions { flow_neutral_points: Some(neutral), ..ReadOptions::default() };
-            let frames = images.into_iter().enumerate().collect();
+            let frames = images.iter().cloned().enumerate().collect();
             let input = Input::Images { name: format!("{} (textured frames)", expression.name), frames };
             let estimation = Estimation::open(model.clone(), input, &read, &EstimateParams::default(), backend)?;
             let Estimated { frames, .. } = estimation.collect(&mut Silent)?;
             // Scored on the points given at the neutral frame.
-            let given_truth: Vec<Vec<Option<Vec2>>> = truth
-                .iter()
-                .map(|frame| {
-                    (0u32..)
-                        .zip(frame)
-                        .map(|(v, p)| p.filter(|_| !feature_points_only || feature_vertices.contains(&v)))
-                        .collect()
-                })
-                .collect();
+            let given_truth: Vec<Vec<Option<Vec2>>> =
+                truth.iter().map(|frame| (0u32..).zip(frame).map(|(v, p)| p.filter(|_| given(v))).collect()).collect();
             let Followed { mean_px: followed, left_out, .. } =
                 muscle_face::out_of_model::followed(frames.iter().map(|f| &f.points), &given_truth);
             let [regenerated, no_motion, head] = scores(&frames, &truth)?;
