@@ -88,17 +88,22 @@ fn a_photograph_pair_estimated_side_by_side() {
     snapshot(&mut harness, "photograph_pair_estimated");
 }
 
+/// The sequence at `path` opened on the timeline, at `frame`, against the snapshot `name`.
+fn timeline_snapshot(path: &Path, frame: usize, name: &str) {
+    let dialog = ScriptedDialog::default();
+    let Some(mut harness) = editor(&dialog) else { return };
+    open_file(&mut harness, &dialog, "Open sequence", path);
+    wait_until_done(&mut harness);
+    harness.state_mut().apply(&egui::Context::default(), Command::SetFrame(frame));
+    harness.state_mut().apply(&egui::Context::default(), Command::DismissMessage);
+    wait_until_done(&mut harness);
+    snapshot(&mut harness, name);
+}
+
 #[test]
 fn a_sequence_on_the_timeline() {
     let frames = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/samples/markers-smile/frames");
-    let dialog = ScriptedDialog::default();
-    let Some(mut harness) = editor(&dialog) else { return };
-    open_file(&mut harness, &dialog, "Open sequence", &frames);
-    wait_until_done(&mut harness);
-    harness.state_mut().apply(&egui::Context::default(), Command::SetFrame(20));
-    harness.state_mut().apply(&egui::Context::default(), Command::DismissMessage);
-    wait_until_done(&mut harness);
-    snapshot(&mut harness, "sequence_timeline");
+    timeline_snapshot(&frames, 20, "sequence_timeline");
 }
 
 #[test]
@@ -121,12 +126,5 @@ fn a_marker_sequences_matching_on_its_neutral_frame() {
 fn a_sequence_without_markers_on_the_timeline() {
     let folder = scratch_folder("snapshot-markerless");
     markerless_happiness(&folder);
-    let dialog = ScriptedDialog::default();
-    let Some(mut harness) = editor(&dialog) else { return };
-    open_file(&mut harness, &dialog, "Open sequence", &folder);
-    wait_until_done(&mut harness);
-    harness.state_mut().apply(&egui::Context::default(), Command::SetFrame(10));
-    harness.state_mut().apply(&egui::Context::default(), Command::DismissMessage);
-    wait_until_done(&mut harness);
-    snapshot(&mut harness, "sequence_without_markers");
+    timeline_snapshot(&folder, 10, "sequence_without_markers");
 }
