@@ -153,8 +153,9 @@ pub struct EstimatedFrame {
 /// An estimated frame is unreliable when its tracking followed fewer than this share of the
 /// neutral frame's points: a hand over part of the face, a frame too dark, blurred or far
 /// moved for the flow to follow, markers lost. The frame is estimated from the rest.
-/// Measured on textured frames of a face the model did not make: at a full smile the flow
-/// itself leaves 14 % of the points out, a hand over a quarter of the face 34 %.
+/// Measured on textured frames of a face the model did not make (with 15 px windows at every
+/// level): at a full smile the flow itself leaves 14 % of the points out, a hand over a
+/// quarter of the face 34 %.
 pub const RELIABLE_POINTS_SHARE: f32 = 0.75;
 
 /// An estimated frame is unreliable, too, when its regenerated feature points miss the
