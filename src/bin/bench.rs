@@ -9,7 +9,7 @@
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use std::time::{Duration, Instant};
-use tissue::{Drive, Solver, Tissue, TissueState};
+use tissue::{Drive, SettleMethod, Solver, Tissue, TissueState};
 
 #[derive(Parser, Debug)]
 #[command(about = "Benchmark the tissue solver on the default face")]
@@ -98,33 +98,87 @@ fn main() -> Result<()> {
             batch_steps as f64 / args.batch as f64
         );
     }
-    println!();
-    println!("Presets settled from rest on the CPU backend ({} repeats each):", args.repeats);
-    println!();
-    println!("| preset | steps | median | fastest |");
-    println!("|---|---|---|---|");
-    let mut solver = Solver::new(tissue.clone(), gpu::Backend::Cpu);
-    for preset in &muscle_face::default_presets(&face)?.presets {
-        let drive = face.drive(&preset.muscles);
-        let mut samples = Vec::new();
-        let mut steps = 0;
-        for _ in 0..args.repeats {
-            let mut state = face.start_state(&drive);
-            let start = Instant::now();
-            steps = solver.settle(&mut state, &drive)?.steps;
-            samples.push(start.elapsed());
-        }
-        let fastest = *samples.iter().min().expect("repeats ≥ 1");
-        println!(
-            "| {} | {steps} | {:.1} ms | {:.1} ms |",
-            preset.name,
-            median(samples).as_secs_f64() * 1e3,
-            fastest.as_secs_f64() * 1e3
-        );
-    }
+    settle_methods(&face, args.repeats)?;
     networks(&face, args.repeats)?;
     if args.estimate_runs > 0 {
         estimation(args.estimate_runs)?;
+    }
+    Ok(())
+}
+
+/// Every preset settled from rest on the CPU backend by both settle methods: steps (force
+/// evaluations) and time, their ratio, and how far apart the two equilibria are; then the
+/// residual curves of the two methods on the slowest preset.
+fn settle_methods(face: &face::Face, repeats: usize) -> Result<()> {
+    let tissue = face.tissue.clone();
+    let mut jacobi = Solver::new(tissue.clone(), gpu::Backend::Cpu);
+    let mut quasi_newton = Solver::new(tissue.clone(), gpu::Backend::Cpu).with_method(SettleMethod::QuasiNewton)?;
+    println!();
+    println!("Presets settled from rest on the CPU backend ({repeats} repeats each, medians):");
+    println!();
+    println!(
+        "| preset | Jacobi steps | Jacobi time | quasi-Newton steps | quasi-Newton time | steps×time, quasi-Newton / Jacobi | equilibria apart |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    let (mut converged, mut count) = (0, 0);
+    let mut slowest_ms = 0.0;
+    let mut curves: Option<(String, Vec<f32>, Vec<f32>)> = None;
+    for preset in &muscle_face::default_presets(face)?.presets {
+        let drive = face.drive(&preset.muscles);
+        let timed = |solver: &mut Solver| -> (Result<tissue::SettleReport, tissue::SolveError>, f64, TissueState) {
+            let mut samples = Vec::new();
+            let (mut outcome, mut state) = (None, face.start_state(&drive));
+            for _ in 0..repeats {
+                state = face.start_state(&drive);
+                let start = Instant::now();
+                outcome = Some(solver.settle(&mut state, &drive));
+                samples.push(start.elapsed());
+            }
+            (outcome.expect("repeats ≥ 1"), median(samples).as_secs_f64() * 1e3, state)
+        };
+        let (jacobi_report, jacobi_ms, jacobi_state) = timed(&mut jacobi);
+        let jacobi_report = jacobi_report?;
+        let (qn_report, qn_ms, qn_state) = timed(&mut quasi_newton);
+        count += 1;
+        let qn = match &qn_report {
+            Ok(report) => {
+                converged += 1;
+                if jacobi_ms > slowest_ms {
+                    slowest_ms = jacobi_ms;
+                    curves = Some((
+                        preset.name.clone(),
+                        jacobi_report.residual_history_n.clone(),
+                        report.residual_history_n.clone(),
+                    ));
+                }
+                let apart_cm = jacobi_state
+                    .positions_cm
+                    .iter()
+                    .zip(&qn_state.positions_cm)
+                    .map(|(a, b)| glam::Vec3::from(*a).distance(glam::Vec3::from(*b)))
+                    .fold(0.0f32, f32::max);
+                format!(
+                    "{} | {qn_ms:.1} ms | {:.2} | {apart_cm:.1e} cm",
+                    report.steps,
+                    (report.steps as f64 * qn_ms) / (jacobi_report.steps as f64 * jacobi_ms)
+                )
+            }
+            Err(error) => format!("failed: {error} | {qn_ms:.1} ms | | "),
+        };
+        println!("| {} | {} | {jacobi_ms:.1} ms | {qn} |", preset.name, jacobi_report.steps);
+    }
+    println!();
+    println!("The quasi-Newton method settled {converged} of {count} presets.");
+    if let Some((name, jacobi_curve, qn_curve)) = curves {
+        println!();
+        println!(
+            "Largest residual (N) on {name}, the slowest preset both settle: Jacobi after every {} steps, quasi-Newton after every step:",
+            tissue.params.check_interval_steps
+        );
+        println!();
+        let show = |curve: &[f32]| curve.iter().map(|r| format!("{r:.1e}")).collect::<Vec<_>>().join(", ");
+        println!("- Jacobi: {}", show(&jacobi_curve));
+        println!("- quasi-Newton: {}", show(&qn_curve));
     }
     Ok(())
 }

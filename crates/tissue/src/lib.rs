@@ -16,6 +16,7 @@
 //! windows or command lines. Its only file access is [`SurfaceMesh::load`].
 
 mod cpu;
+mod envelope;
 mod geometry;
 mod gpu;
 mod host;
@@ -24,11 +25,12 @@ pub mod mesh;
 pub mod params;
 mod solver;
 
+pub use envelope::NotPositiveDefinite;
 pub use host::{CM_PER_M, Element, Layer, NodeStatic, Spring};
 pub use layered::{SpringLayer, StabilityError, Tissue};
 pub use mesh::{MeshError, SurfaceMesh};
 pub use params::{ParamsError, TissueParams};
 pub use solver::{
-    Drive, ENERGY_SLACK_N_CM, ENERGY_START_FRACTION, MAX_STEP_CM, SETTLE_RETRIES, STALL_WINDOW_CHECKS, SettleReport,
-    SolveError, Solver, TissueState,
+    Drive, ENERGY_SLACK_N_CM, ENERGY_START_FRACTION, MAX_STEP_CM, SETTLE_RETRIES, STALL_WINDOW_CHECKS, SettleMethod,
+    SettleReport, SolveError, Solver, TissueState,
 };

@@ -237,9 +237,24 @@ struct Attempt {
 }
 
 enum Engine {
-    /// The CPU twin, with the springs and elements grouped for its SIMD lanes.
-    Cpu(cpu::settle::Lanes),
+    /// The CPU twin, with the springs and elements grouped for its SIMD lanes, and the rest
+    /// stiffness's factor when settles take the quasi-Newton method.
+    Cpu(cpu::settle::Lanes, Option<Box<cpu::quasi_newton::RestStiffness>>),
     Gpu(Box<GpuSettle>),
+}
+
+/// How the CPU backend settles. The GPU backend always takes the kernel's momentum-Jacobi
+/// steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SettleMethod {
+    /// The kernel's momentum-Jacobi steps, as its CPU twin.
+    Jacobi,
+    /// Limited-memory BFGS started from the rest stiffness's exact inverse
+    /// (`cpu/quasi_newton.rs`). A candidate kept for its measurements (`bench`): the face's
+    /// large rotations leave the rest stiffness far from the tangent one, and most presets
+    /// stall or run out of evaluations; a settle that fails is an error, as with the Jacobi
+    /// steps, with no retry.
+    QuasiNewton,
 }
 
 /// Settles or advances batches of simulations of one tissue on one backend.
@@ -258,10 +273,30 @@ impl Solver {
     /// A solver for `tissue` on `backend`.
     pub fn new(tissue: std::sync::Arc<Tissue>, backend: ::gpu::Backend) -> Self {
         let engine = match backend {
-            ::gpu::Backend::Cpu => Engine::Cpu(cpu::settle::Lanes::new(&tissue)),
+            ::gpu::Backend::Cpu => Engine::Cpu(cpu::settle::Lanes::new(&tissue), None),
             ::gpu::Backend::Gpu(context) => Engine::Gpu(Box::new(GpuSettle::new(context, &tissue))),
         };
         Self { tissue, engine }
+    }
+
+    /// The same solver settling by `method` on the CPU backend (no change on the GPU). The
+    /// quasi-Newton method factors the tissue's rest stiffness here, once.
+    pub fn with_method(mut self, method: SettleMethod) -> Result<Self, crate::envelope::NotPositiveDefinite> {
+        if let Engine::Cpu(_, rest) = &mut self.engine {
+            *rest = match method {
+                SettleMethod::Jacobi => None,
+                SettleMethod::QuasiNewton => Some(Box::new(cpu::quasi_newton::RestStiffness::new(&self.tissue)?)),
+            };
+        }
+        Ok(self)
+    }
+
+    /// The settle method in use.
+    pub fn method(&self) -> SettleMethod {
+        match &self.engine {
+            Engine::Cpu(_, Some(_)) => SettleMethod::QuasiNewton,
+            _ => SettleMethod::Jacobi,
+        }
     }
 
     /// The tissue it solves.
@@ -272,7 +307,7 @@ impl Solver {
     /// "cpu" or the GPU adapter.
     pub fn backend_name(&self) -> String {
         match &self.engine {
-            Engine::Cpu(_) => "cpu".into(),
+            Engine::Cpu(..) => "cpu".into(),
             Engine::Gpu(g) => format!("gpu: {}", g.context().describe()),
         }
     }
@@ -297,6 +332,17 @@ impl Solver {
         states: &mut [TissueState],
         drives: &[Drive],
     ) -> Result<Vec<SettleReport>, SolveError> {
+        let mut work = states.to_vec();
+        let Some(outcomes) = self.settle_quasi_newton(&mut work, drives)? else {
+            return self.settle_jacobi(states, drives);
+        };
+        let reports = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
+        states.clone_from_slice(&work);
+        Ok(reports)
+    }
+
+    /// [`Solver::settle_batch`] by the kernel's momentum-Jacobi steps.
+    fn settle_jacobi(&mut self, states: &mut [TissueState], drives: &[Drive]) -> Result<Vec<SettleReport>, SolveError> {
         let mut work = states.to_vec();
         let params = &self.tissue.params;
         // Only the first attempt stops early on a stall: it is the one that oscillates, and the
@@ -344,40 +390,12 @@ impl Solver {
         Ok(reports)
     }
 
-    /// Runs a batch; per simulation its report or why it failed. Failed simulations' states
-    /// are left as given; errors about the inputs or the device fail the whole batch.
-    fn run(
-        &mut self,
-        states: &mut [TissueState],
-        drives: &[Drive],
-        mode: Mode,
-        fixed_steps: Option<u32>,
-        attempt: Attempt,
-    ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
-        let Attempt { relaxation, max_steps, stop_on_stall } = attempt;
-        let tissue = self.tissue.clone();
+    /// The kernel's uniforms for a batch.
+    fn uniforms(&self, batch_size: usize, mode: Mode, relaxation: f32) -> SettleUniforms {
+        let tissue = &self.tissue;
         let params = &tissue.params;
-        if states.len() != drives.len() {
-            return Err(SolveError::BatchMismatch { states: states.len(), drives: drives.len() });
-        }
-        let batch_size = states.len();
-        if batch_size == 0 {
-            return Ok(Vec::new());
-        }
-        let node_count = tissue.node_count();
-        for (simulation, (state, drive)) in states.iter().zip(drives).enumerate() {
-            drive.check(&tissue, simulation)?;
-            for (what, len) in [("positions_cm", state.positions_cm.len()), ("steps_cm", state.steps_cm.len())] {
-                if len != node_count {
-                    return Err(SolveError::Shape { simulation, what, expected: node_count, found: len });
-                }
-            }
-            if state.positions_cm.iter().chain(&state.steps_cm).flatten().any(|c| !c.is_finite()) {
-                return Err(SolveError::NonFiniteInput { simulation });
-            }
-        }
-        let uniforms = SettleUniforms {
-            node_count: node_count as u32,
+        SettleUniforms {
+            node_count: tissue.node_count() as u32,
             batch_size: batch_size as u32,
             spring_links_offset: tissue.spring_links_offset,
             element_links_offset: tissue.element_links_offset,
@@ -391,7 +409,94 @@ impl Solver {
             element_count: tissue.elements.len() as u32,
             spring_count: tissue.springs.len() as u32,
             _pad: [0; 3],
-        };
+        }
+    }
+
+    /// Settles by the quasi-Newton method when the CPU backend takes it: per simulation its
+    /// report or why it failed, the settled states in `states`; `None` when it does not.
+    #[allow(clippy::type_complexity)]
+    fn settle_quasi_newton(
+        &self,
+        states: &mut [TissueState],
+        drives: &[Drive],
+    ) -> Result<Option<Vec<Result<SettleReport, SolveError>>>, SolveError> {
+        let Engine::Cpu(lanes, Some(rest)) = &self.engine else { return Ok(None) };
+        let tissue = &*self.tissue;
+        let params = &tissue.params;
+        check_batch(tissue, states, drives)?;
+        let uniforms = self.uniforms(states.len(), Mode::Settle, params.relaxation);
+        let max_evaluations = cpu::quasi_newton::MAX_EVALUATIONS;
+        Ok(Some(
+            states
+                .par_iter_mut()
+                .zip(drives.par_iter())
+                .enumerate()
+                .map(|(b, (state, drive))| {
+                    let mut buffers = initial_buffers(tissue, state, drive);
+                    let SimulationBuffers { displacements_cm: [displacements, _], loads, sums, .. } = &mut buffers;
+                    let outcome = cpu::quasi_newton::settle(
+                        tissue,
+                        lanes,
+                        rest,
+                        &uniforms,
+                        loads,
+                        displacements,
+                        sums,
+                        params.force_tolerance_n,
+                        max_evaluations,
+                    );
+                    let steps = outcome.evaluations;
+                    match outcome.failure {
+                        Some((true, reason)) => return Err(SolveError::Unstable { simulation: b, steps, reason }),
+                        Some((false, _)) => {
+                            return Err(SolveError::NotConverged {
+                                simulation: b,
+                                steps,
+                                residual_n: *outcome.residual_history_n.last().expect("the start is recorded"),
+                                tolerance_n: params.force_tolerance_n,
+                            });
+                        }
+                        None => {}
+                    }
+                    let rest_positions = &tissue.rest_positions_cm;
+                    state.positions_cm = displacements
+                        .iter()
+                        .zip(rest_positions)
+                        .map(|(d, r)| [r[0] + d[0], r[1] + d[1], r[2] + d[2]])
+                        .collect();
+                    state.steps_cm.iter_mut().for_each(|u| *u = [0.0; 3]);
+                    Ok(SettleReport {
+                        steps,
+                        max_residual_n: *outcome.residual_history_n.last().expect("the start is recorded"),
+                        energy_history_n_cm: outcome.energy_history_n_cm,
+                        residual_history_n: outcome.residual_history_n,
+                        relaxation: params.relaxation,
+                    })
+                })
+                .collect(),
+        ))
+    }
+
+    /// Runs a batch; per simulation its report or why it failed. Failed simulations' states
+    /// are left as given; errors about the inputs or the device fail the whole batch.
+    fn run(
+        &mut self,
+        states: &mut [TissueState],
+        drives: &[Drive],
+        mode: Mode,
+        fixed_steps: Option<u32>,
+        attempt: Attempt,
+    ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
+        let Attempt { relaxation, max_steps, stop_on_stall } = attempt;
+        let tissue = self.tissue.clone();
+        let params = &tissue.params;
+        check_batch(&tissue, states, drives)?;
+        let batch_size = states.len();
+        if batch_size == 0 {
+            return Ok(Vec::new());
+        }
+        let node_count = tissue.node_count();
+        let uniforms = self.uniforms(batch_size, mode, relaxation);
         let mut buffers: Vec<SimulationBuffers> =
             states.iter().zip(drives).map(|(state, drive)| initial_buffers(&tissue, state, drive)).collect();
         if let Engine::Gpu(gpu) = &mut self.engine {
@@ -427,7 +532,7 @@ impl Solver {
             let reports = match &mut self.engine {
                 // A finished simulation's report is not read: the twin skips it (the kernel's
                 // workgroup reports it anyway, within the same dispatch).
-                Engine::Cpu(lanes) => buffers
+                Engine::Cpu(lanes, _) => buffers
                     .par_iter_mut()
                     .zip(controls.par_iter_mut())
                     .zip(done.par_iter())
@@ -537,6 +642,26 @@ impl Solver {
             })
             .collect())
     }
+}
+
+/// Refuses a batch whose states or drives do not fit the tissue or hold non-finite values.
+fn check_batch(tissue: &Tissue, states: &[TissueState], drives: &[Drive]) -> Result<(), SolveError> {
+    if states.len() != drives.len() {
+        return Err(SolveError::BatchMismatch { states: states.len(), drives: drives.len() });
+    }
+    let node_count = tissue.node_count();
+    for (simulation, (state, drive)) in states.iter().zip(drives).enumerate() {
+        drive.check(tissue, simulation)?;
+        for (what, len) in [("positions_cm", state.positions_cm.len()), ("steps_cm", state.steps_cm.len())] {
+            if len != node_count {
+                return Err(SolveError::Shape { simulation, what, expected: node_count, found: len });
+            }
+        }
+        if state.positions_cm.iter().chain(&state.steps_cm).flatten().any(|c| !c.is_finite()) {
+            return Err(SolveError::NonFiniteInput { simulation });
+        }
+    }
+    Ok(())
 }
 
 fn initial_buffers(tissue: &Tissue, state: &TissueState, drive: &Drive) -> SimulationBuffers {

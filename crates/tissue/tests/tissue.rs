@@ -4,7 +4,7 @@
 mod common;
 
 use std::sync::Arc;
-use tissue::{Drive, Layer, SolveError, Solver, SurfaceMesh, Tissue, TissueParams, TissueState};
+use tissue::{Drive, Layer, SettleMethod, SolveError, Solver, SurfaceMesh, Tissue, TissueParams, TissueState};
 
 fn canonical_mesh() -> SurfaceMesh {
     SurfaceMesh::load(&common::asset("mediapipe-face/canonical_face_model.obj")).expect("the canonical mesh loads")
@@ -95,6 +95,39 @@ fn a_pull_settles_to_an_equilibrium_whose_residual_is_under_the_tolerance() {
     // The mouth corner follows the pull: up and outward.
     let corner = displacement_cm(&tissue, &state, 291);
     assert!(corner[0] > 0.0 && corner[1] > 0.0, "left corner moved {corner:?}");
+}
+
+#[test]
+fn the_quasi_newton_candidate_reaches_the_jacobi_equilibrium_and_says_when_it_cannot() {
+    let tissue = face();
+    let mut jacobi = cpu(&tissue);
+    let mut quasi_newton = cpu(&tissue).with_method(SettleMethod::QuasiNewton).expect("the rest stiffness factors");
+    assert_eq!(quasi_newton.method(), SettleMethod::QuasiNewton);
+    // The smile pull of 0.05 N strains the tissue little: the rest stiffness answers it well.
+    let drive = smile_pull(&tissue, 0.05);
+    let (mut a, mut b) = (TissueState::at_rest(&tissue), TissueState::at_rest(&tissue));
+    let jacobi_report = jacobi.settle(&mut a, &drive).expect("settles");
+    let report = quasi_newton.settle(&mut b, &drive).expect("settles");
+    assert!(report.max_residual_n <= tissue.params.force_tolerance_n);
+    assert!(
+        report.steps * 5 <= jacobi_report.steps,
+        "{} evaluations against {} steps",
+        report.steps,
+        jacobi_report.steps
+    );
+    let (largest, apart) = displacements_apart_cm(&tissue, &a, &b);
+    assert!(apart < 3e-3 && largest > 0.05, "moved {largest} cm, {apart} cm apart");
+    // Ten times the pull turns the tissue past what the rest stiffness knows: the settle
+    // stalls and is an error that leaves the state as it was, not a wrong equilibrium.
+    let drive = smile_pull(&tissue, 0.5);
+    let mut state = TissueState::at_rest(&tissue);
+    match quasi_newton.settle(&mut state, &drive) {
+        Ok(report) => assert!(report.max_residual_n <= tissue.params.force_tolerance_n),
+        Err(error) => {
+            assert!(matches!(error, SolveError::NotConverged { .. } | SolveError::Unstable { .. }), "{error}");
+            assert_eq!(state, TissueState::at_rest(&tissue));
+        }
+    }
 }
 
 #[test]

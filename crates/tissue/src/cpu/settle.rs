@@ -250,11 +250,17 @@ fn element_force(
     )
 }
 
-fn skull_height(view: &View, displacements: &[[f32; 4]], i: usize, normal: Vec3) -> f32 {
-    let skull = i + view.uniforms.surface_count as usize;
-    let offset = (rest_position(view.node_static, i) - rest_position(view.node_static, skull))
+fn skull_height(
+    uniforms: &SettleUniforms,
+    node_static: &[NodeStatic],
+    displacements: &[[f32; 4]],
+    i: usize,
+    normal: Vec3,
+) -> f32 {
+    let skull = i + uniforms.surface_count as usize;
+    let offset = (rest_position(node_static, i) - rest_position(node_static, skull))
         + (xyz(displacements[i]) - xyz(displacements[skull]));
-    offset.dot(normal) - view.uniforms.skull_gap_cm
+    offset.dot(normal) - uniforms.skull_gap_cm
 }
 
 struct NodeForce {
@@ -283,7 +289,8 @@ fn node_force(view: &View, displacements: &[[f32; 4]], i: usize, with_energy: bo
     if info.layer == LAYER_FASCIA {
         let normal = xyz(view.loads[load_base + 2]);
         let push = force.dot(normal);
-        if skull_height(view, displacements, i, normal) <= CONTACT_TOLERANCE_CM && push < 0.0 {
+        if skull_height(view.uniforms, view.node_static, displacements, i, normal) <= CONTACT_TOLERANCE_CM && push < 0.0
+        {
             force -= push * normal;
         }
     }
@@ -310,7 +317,7 @@ fn step_node(view: &View, src: &[[f32; 4]], dst: &mut [f32; 4], step: &mut [f32;
     let mut x = xyz(src[i]) + u;
     if info.layer == LAYER_FASCIA {
         let normal = xyz(view.loads[i * 3 + 2]);
-        let height = skull_height(view, src, i, normal) + u.dot(normal);
+        let height = skull_height(view.uniforms, view.node_static, src, i, normal) + u.dot(normal);
         if height < 0.0 {
             x -= height * normal;
             u -= u.dot(normal).min(0.0) * normal;
@@ -360,6 +367,52 @@ fn phase_one<const WITH_ENERGY: bool>(tissue: &Tissue, lanes: &Lanes, displaceme
 fn nodes_into(view: &View, src: &[[f32; 4]], dst: &mut [[f32; 4]], steps: &mut [[f32; 4]]) {
     for (i, (d, u)) in dst.iter_mut().zip(steps.iter_mut()).enumerate() {
         step_node(view, src, d, u, i);
+    }
+}
+
+/// The net force on every node at `displacements` (zero on skull nodes), as the report and
+/// the steps compute it, and the potential energy of the whole simulation (N·cm, summed in
+/// f64). The quasi-Newton settle's one evaluation per step. Returns whether every force and
+/// energy was finite.
+pub fn forces_and_energy(
+    tissue: &Tissue,
+    lanes: &Lanes,
+    uniforms: &SettleUniforms,
+    loads: &[[f32; 4]],
+    displacements: &[[f32; 4]],
+    sums: &mut NodeSums,
+    forces: &mut [Vec3],
+) -> (f64, bool) {
+    phase_one::<true>(tissue, lanes, displacements, sums);
+    sums.reported_half = None;
+    let view = View { uniforms, node_static: &tissue.node_static, loads, sums };
+    let mut energy = 0.0f64;
+    let mut finite = true;
+    for (i, force) in forces.iter_mut().enumerate() {
+        let nf = node_force(&view, displacements, i, true);
+        *force = if tissue.node_static[i].layer == LAYER_SKULL { Vec3::ZERO } else { nf.force };
+        finite &= force.is_finite() && nf.energy.is_finite();
+        energy += nf.energy as f64;
+    }
+    (energy, finite)
+}
+
+/// Moves every fascia node that lies inside the skull (less than the skull gap above it) back
+/// onto it along the skull normal, as a step's projection does.
+pub fn project_out_of_skull(
+    tissue: &Tissue,
+    uniforms: &SettleUniforms,
+    loads: &[[f32; 4]],
+    displacements: &mut [[f32; 4]],
+) {
+    let n = uniforms.surface_count as usize;
+    for i in n..2 * n {
+        let normal = xyz(loads[i * 3 + 2]);
+        let height = skull_height(uniforms, &tissue.node_static, displacements, i, normal);
+        if height < 0.0 {
+            let x = xyz(displacements[i]) - height * normal;
+            displacements[i] = [x.x, x.y, x.z, 0.0];
+        }
     }
 }
 
