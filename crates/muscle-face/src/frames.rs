@@ -530,12 +530,86 @@ pub struct FlowTracking {
     /// The neutral frame's points (px of the input frame), by vertex.
     neutral_px: Vec<(u32, Vec2)>,
     tracker: Option<flow::AnchoredTracker>,
+    masks: Option<FlowMasks>,
+}
+
+/// The paper's §5 masks: per feature point, the vertices around it on the model's rest face
+/// (within a radius, in cm) with Gaussian weights, whose followed motions averaged give the
+/// feature point's motion. The average trades the motion's detail inside the mask for the
+/// flow's noise, which one point's window carries alone.
+#[derive(Clone, Debug)]
+pub struct FlowMasks {
+    /// Per feature vertex, its mask's vertices and weights.
+    masks: Vec<(u32, Vec<(u32, f32)>)>,
+}
+
+/// A mask gives its feature point a motion when at least this share of its weight is followed.
+pub const MASK_MIN_FOLLOWED_SHARE: f32 = 0.5;
+
+impl FlowMasks {
+    /// Masks of `radius_cm` around each of `feature_vertices` on the rest face `rest_cm`; the
+    /// weights fall as a Gaussian of half the radius.
+    pub fn new(rest_cm: &[[f32; 3]], feature_vertices: &[u32], radius_cm: f32) -> Self {
+        let sigma = 0.5 * radius_cm;
+        let masks = feature_vertices
+            .iter()
+            .map(|&f| {
+                let centre = glam::Vec3::from(rest_cm[f as usize]);
+                let members = rest_cm
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(v, &p)| {
+                        let d = centre.distance(glam::Vec3::from(p));
+                        (d <= radius_cm).then(|| (v as u32, (-0.5 * (d / sigma).powi(2)).exp()))
+                    })
+                    .collect();
+                (f, members)
+            })
+            .collect();
+        Self { masks }
+    }
+
+    /// Replaces each feature point of `tracked` by its neutral point moved by the weighted
+    /// mean motion of its mask's followed points (px, by vertex; `neutral` in the same px).
+    /// A feature point whose mask is less than [`MASK_MIN_FOLLOWED_SHARE`] followed keeps what
+    /// the flow gave it, or stays out.
+    pub fn apply(
+        &self,
+        neutral: &std::collections::BTreeMap<u32, Vec2>,
+        tracked: &mut std::collections::BTreeMap<u32, [f32; 2]>,
+    ) {
+        let averaged: Vec<(u32, [f32; 2])> = self
+            .masks
+            .iter()
+            .filter_map(|(f, members)| {
+                let (mut sum, mut followed, mut total) = (Vec2::ZERO, 0.0, 0.0);
+                for &(v, w) in members {
+                    let Some(start) = neutral.get(&v) else { continue };
+                    total += w;
+                    if let Some(&p) = tracked.get(&v) {
+                        sum += w * (Vec2::from(p) - *start);
+                        followed += w;
+                    }
+                }
+                let centre = neutral.get(f)?;
+                (followed > 0.0 && followed >= MASK_MIN_FOLLOWED_SHARE * total)
+                    .then(|| (*f, (*centre + sum / followed).to_array()))
+            })
+            .collect();
+        tracked.extend(averaged);
+    }
 }
 
 impl FlowTracking {
     /// Follows `neutral_px` (px of the input frame, by vertex) from the neutral frame on.
     pub fn new(neutral_px: &std::collections::BTreeMap<u32, [f32; 2]>) -> Self {
-        Self { neutral_px: neutral_px.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect(), tracker: None }
+        Self { neutral_px: neutral_px.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect(), tracker: None, masks: None }
+    }
+
+    /// The same, each feature point's motion the average over its mask.
+    pub fn with_masks(mut self, masks: FlowMasks) -> Self {
+        self.masks = Some(masks);
+        self
     }
 
     /// The points of the next frame at its working size (px of `frame`), by vertex; the
@@ -560,12 +634,53 @@ impl FlowTracking {
             return Ok(self.neutral_px.iter().zip(points).map(|((v, _), p)| (*v, (p + half).to_array())).collect());
         };
         let tracks = tracker.track(grey);
-        Ok(self
+        let mut tracked = self
             .neutral_px
             .iter()
             .zip(tracks)
             .filter(|(_, t)| t.is_tracked())
             .map(|((v, _), t)| (*v, (t.position_px + half).to_array()))
-            .collect())
+            .collect();
+        if let Some(masks) = &self.masks {
+            let neutral = self.neutral_px.iter().map(|(v, p)| (*v, *p * frame.scale)).collect();
+            masks.apply(&neutral, &mut tracked);
+        }
+        Ok(tracked)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FlowMasks;
+    use glam::Vec2;
+    use std::collections::BTreeMap;
+
+    #[test]
+    fn a_mask_moves_its_feature_point_by_the_weighted_mean_motion_of_its_followed_points() {
+        // Vertex 0 is the feature point; 1 and 2 lie within the mask, 3 outside it.
+        let rest_cm = [[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [3.0, 0.0, 0.0]];
+        let masks = FlowMasks::new(&rest_cm, &[0], 1.0);
+        let neutral: BTreeMap<u32, Vec2> = (0..4).map(|v| (v, Vec2::new(10.0 * v as f32, 0.0))).collect();
+        let moved = |v: u32, by: [f32; 2]| (v, (neutral[&v] + Vec2::from(by)).to_array());
+        let mut tracked: BTreeMap<u32, [f32; 2]> =
+            [moved(0, [1.0, 0.0]), moved(1, [0.0, 1.0]), moved(2, [0.0, 1.0]), moved(3, [9.0, 9.0])].into();
+        masks.apply(&neutral, &mut tracked);
+        // Weights exp(-d²/2σ²), σ = 0.5 cm: 1 at the centre, e^-0.5 at 0.5 cm; vertex 3 is out.
+        let w = (-0.5f32).exp();
+        let expected = Vec2::new(1.0, 2.0 * w) / (1.0 + 2.0 * w);
+        let got = Vec2::from(tracked[&0]) - neutral[&0];
+        assert!(got.distance(expected) < 1e-5, "{got} vs {expected}");
+        assert_eq!(tracked[&3], moved(3, [9.0, 9.0]).1, "a point that is no feature point is left as followed");
+    }
+
+    #[test]
+    fn a_mask_mostly_lost_leaves_its_feature_point_as_the_flow_gave_it() {
+        let rest_cm = [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0]];
+        let masks = FlowMasks::new(&rest_cm, &[0], 1.0);
+        let neutral: BTreeMap<u32, Vec2> = (0..3).map(|v| (v, Vec2::new(v as f32, 0.0))).collect();
+        // Only vertex 1 of three is followed: under half the mask's weight.
+        let mut tracked: BTreeMap<u32, [f32; 2]> = [(1, [1.0, 5.0])].into();
+        masks.apply(&neutral, &mut tracked);
+        assert!(!tracked.contains_key(&0), "the feature point stays out: {tracked:?}");
     }
 }

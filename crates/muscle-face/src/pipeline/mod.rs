@@ -65,6 +65,9 @@ pub struct ReadOptions {
     /// Image frames without markers: the neutral frame's points (px, by vertex), followed
     /// through the frames by optical flow ([`frames::FlowTracking`]).
     pub flow_neutral_points: Option<BTreeMap<u32, [f32; 2]>>,
+    /// With flow: each feature point's motion is the mean over the §5 mask of this radius
+    /// around it on the model's rest face ([`frames::FlowMasks`]; cm); 0 takes its own point.
+    pub flow_mask_radius_cm: f32,
 }
 
 impl Default for ReadOptions {
@@ -77,6 +80,7 @@ impl Default for ReadOptions {
             keep_images: false,
             marker_swaps: Vec::new(),
             flow_neutral_points: None,
+            flow_mask_radius_cm: 0.0,
         }
     }
 }
@@ -387,6 +391,9 @@ impl Estimation {
         backend: gpu::Backend,
     ) -> Result<Self> {
         params.validate()?;
+        if !(read.flow_mask_radius_cm >= 0.0 && read.flow_mask_radius_cm.is_finite()) {
+            bail!("the flow's mask radius {} cm must be 0 or more", read.flow_mask_radius_cm);
+        }
         let limits = ReadLimits {
             image_size_px: read.image_size_px,
             max_gap_frames: read.max_gap_frames,
@@ -394,7 +401,16 @@ impl Estimation {
         };
         let markers = |frames: MarkerFrames| {
             let tracking = match &read.flow_neutral_points {
-                Some(points) => ImageTracking::Flow(Box::new(frames::FlowTracking::new(points))),
+                Some(points) => {
+                    let mut tracking = frames::FlowTracking::new(points);
+                    if read.flow_mask_radius_cm > 0.0 {
+                        let features: Vec<u32> = model.features.points.iter().map(|p| p.vertex).collect();
+                        let rest_cm = &model.face.tissue.rest_positions_cm[..model.face.tissue.surface_count()];
+                        tracking =
+                            tracking.with_masks(frames::FlowMasks::new(rest_cm, &features, read.flow_mask_radius_cm));
+                    }
+                    ImageTracking::Flow(Box::new(tracking))
+                }
                 None => ImageTracking::Markers(Box::new(
                     MarkerTracking::new(&model, params).with_swaps(read.marker_swaps.clone()),
                 )),
