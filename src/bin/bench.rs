@@ -106,26 +106,38 @@ fn main() -> Result<()> {
     Ok(())
 }
 
-/// Every preset settled from rest on the CPU backend by both settle methods: steps (force
-/// evaluations) and time, their ratio, and how far apart the two equilibria are; then the
-/// residual curves of the two methods on the slowest preset.
+/// Every preset settled from rest on the CPU backend by the Jacobi steps and by each candidate
+/// settle method: steps (force evaluations) and time, the candidate's time over the Jacobi
+/// steps', and how far apart the equilibria are; then the residual curves on the slowest
+/// preset that every candidate settles.
 fn settle_methods(face: &face::Face, repeats: usize) -> Result<()> {
     let tissue = face.tissue.clone();
-    let mut jacobi = Solver::new(tissue.clone(), gpu::Backend::Cpu);
-    let mut quasi_newton = Solver::new(tissue.clone(), gpu::Backend::Cpu).with_method(SettleMethod::QuasiNewton)?;
+    let mut solvers = vec![Solver::new(tissue.clone(), gpu::Backend::Cpu)];
+    let candidates = [("quasi-Newton", SettleMethod::QuasiNewton), ("two-level", SettleMethod::TwoLevel)];
+    for (_, method) in candidates {
+        solvers.push(Solver::new(tissue.clone(), gpu::Backend::Cpu).with_method(method)?);
+    }
     println!();
     println!("Presets settled from rest on the CPU backend ({repeats} repeats each, medians):");
     println!();
-    println!(
-        "| preset | Jacobi steps | Jacobi time | quasi-Newton steps | quasi-Newton time | steps×time, quasi-Newton / Jacobi | equilibria apart |"
-    );
-    println!("|---|---|---|---|---|---|---|");
-    let (mut converged, mut count) = (0, 0);
+    let mut header = String::from("| preset | Jacobi steps | Jacobi time |");
+    let mut rule = String::from("|---|---|---|");
+    for (name, _) in candidates {
+        header += &format!(" {name}: steps, time, time / Jacobi's, equilibria apart |");
+        rule += "---|";
+    }
+    println!("{header}");
+    println!("{rule}");
+    let mut settled = vec![0; candidates.len()];
+    let mut totals_ms = vec![0.0f64; solvers.len()];
+    let mut count = 0;
     let mut slowest_ms = 0.0;
-    let mut curves: Option<(String, Vec<f32>, Vec<f32>)> = None;
+    let mut curves: Option<(String, Vec<Vec<f32>>)> = None;
     for preset in &muscle_face::default_presets(face)?.presets {
         let drive = face.drive(&preset.muscles);
-        let timed = |solver: &mut Solver| -> (Result<tissue::SettleReport, tissue::SolveError>, f64, TissueState) {
+        count += 1;
+        let mut results = Vec::new();
+        for solver in &mut solvers {
             let mut samples = Vec::new();
             let (mut outcome, mut state) = (None, face.start_state(&drive));
             for _ in 0..repeats {
@@ -134,51 +146,57 @@ fn settle_methods(face: &face::Face, repeats: usize) -> Result<()> {
                 outcome = Some(solver.settle(&mut state, &drive));
                 samples.push(start.elapsed());
             }
-            (outcome.expect("repeats ≥ 1"), median(samples).as_secs_f64() * 1e3, state)
-        };
-        let (jacobi_report, jacobi_ms, jacobi_state) = timed(&mut jacobi);
-        let jacobi_report = jacobi_report?;
-        let (qn_report, qn_ms, qn_state) = timed(&mut quasi_newton);
-        count += 1;
-        let qn = match &qn_report {
-            Ok(report) => {
-                converged += 1;
-                if jacobi_ms > slowest_ms {
-                    slowest_ms = jacobi_ms;
-                    curves = Some((
-                        preset.name.clone(),
-                        jacobi_report.residual_history_n.clone(),
-                        report.residual_history_n.clone(),
-                    ));
+            results.push((outcome.expect("repeats ≥ 1"), median(samples).as_secs_f64() * 1e3, state));
+        }
+        let (jacobi, jacobi_ms, jacobi_state) = &results[0];
+        let jacobi = jacobi.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut row = format!("| {} | {} | {jacobi_ms:.1} ms |", preset.name, jacobi.steps);
+        for (k, (outcome, ms, state)) in results.iter().enumerate().skip(1) {
+            totals_ms[k] += ms;
+            row += &match outcome {
+                Ok(report) => {
+                    settled[k - 1] += 1;
+                    let apart_cm = jacobi_state
+                        .positions_cm
+                        .iter()
+                        .zip(&state.positions_cm)
+                        .map(|(a, b)| glam::Vec3::from(*a).distance(glam::Vec3::from(*b)))
+                        .fold(0.0f32, f32::max);
+                    format!(" {}, {ms:.1} ms, {:.2}, {apart_cm:.1e} cm |", report.steps, ms / jacobi_ms)
                 }
-                let apart_cm = jacobi_state
-                    .positions_cm
-                    .iter()
-                    .zip(&qn_state.positions_cm)
-                    .map(|(a, b)| glam::Vec3::from(*a).distance(glam::Vec3::from(*b)))
-                    .fold(0.0f32, f32::max);
-                format!(
-                    "{} | {qn_ms:.1} ms | {:.2} | {apart_cm:.1e} cm",
-                    report.steps,
-                    (report.steps as f64 * qn_ms) / (jacobi_report.steps as f64 * jacobi_ms)
-                )
-            }
-            Err(error) => format!("failed: {error} | {qn_ms:.1} ms | | "),
-        };
-        println!("| {} | {} | {jacobi_ms:.1} ms | {qn} |", preset.name, jacobi_report.steps);
+                Err(tissue::SolveError::NotConverged { steps, .. }) => {
+                    format!(" not converged in {steps}, {ms:.1} ms |")
+                }
+                Err(tissue::SolveError::Unstable { steps, .. }) => format!(" stalled after {steps}, {ms:.1} ms |"),
+                Err(error) => format!(" {error} |"),
+            };
+        }
+        totals_ms[0] += jacobi_ms;
+        println!("{row}");
+        if results.iter().all(|(o, _, _)| o.is_ok()) && *jacobi_ms > slowest_ms {
+            slowest_ms = *jacobi_ms;
+            let curve = |o: &Result<tissue::SettleReport, tissue::SolveError>| {
+                o.as_ref().map(|r| r.residual_history_n.clone()).unwrap_or_default()
+            };
+            curves = Some((preset.name.clone(), results.iter().map(|(o, _, _)| curve(o)).collect()));
+        }
     }
-    println!();
-    println!("The quasi-Newton method settled {converged} of {count} presets.");
-    if let Some((name, jacobi_curve, qn_curve)) = curves {
+    let mut row = format!("| all {count} | | {:.0} ms |", totals_ms[0]);
+    for (k, n) in settled.iter().enumerate() {
+        row += &format!(" {n} settled, {:.0} ms, {:.2} | ", totals_ms[k + 1], totals_ms[k + 1] / totals_ms[0]);
+    }
+    println!("{row}");
+    if let Some((name, curves)) = curves {
         println!();
         println!(
-            "Largest residual (N) on {name}, the slowest preset both settle: Jacobi after every {} steps, quasi-Newton after every step:",
-            tissue.params.check_interval_steps
+            "Largest residual (N) on {name}, the slowest preset that every method settles, at each check (the Jacobi steps: every {} steps; quasi-Newton: every step; two-level: every {} steps and a correction):",
+            tissue.params.check_interval_steps, tissue.params.check_interval_steps
         );
         println!();
         let show = |curve: &[f32]| curve.iter().map(|r| format!("{r:.1e}")).collect::<Vec<_>>().join(", ");
-        println!("- Jacobi: {}", show(&jacobi_curve));
-        println!("- quasi-Newton: {}", show(&qn_curve));
+        for (label, curve) in ["Jacobi", candidates[0].0, candidates[1].0].iter().zip(&curves) {
+            println!("- {label}: {}", show(curve));
+        }
     }
     Ok(())
 }

@@ -86,6 +86,25 @@ impl Envelope {
         &self.values[self.start[i]..self.start[i + 1]]
     }
 
+    /// Every row's non-zero entries, both triangles, rows and columns renumbered by `to` (for
+    /// the matrix before it is factored).
+    pub fn rows_sparse(&self, to: &[u32]) -> Vec<Vec<(u32, f64)>> {
+        let mut rows = vec![Vec::new(); self.size()];
+        for i in 0..self.size() {
+            let fi = self.first[i];
+            for (k, &a) in self.row(i).iter().enumerate() {
+                let j = fi + k;
+                if a != 0.0 {
+                    rows[to[i] as usize].push((to[j], a));
+                    if j != i {
+                        rows[to[j] as usize].push((to[i], a));
+                    }
+                }
+            }
+        }
+        rows
+    }
+
     /// A x, for the matrix before it is factored.
     #[cfg(test)]
     pub fn multiply(&self, x: &[f64]) -> Vec<f64> {

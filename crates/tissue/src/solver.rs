@@ -239,8 +239,14 @@ struct Attempt {
 enum Engine {
     /// The CPU twin, with the springs and elements grouped for its SIMD lanes, and the rest
     /// stiffness's factor when settles take the quasi-Newton method.
-    Cpu(cpu::settle::Lanes, Option<Box<cpu::quasi_newton::RestStiffness>>),
+    Cpu(cpu::settle::Lanes, Option<Box<CpuMethod>>),
     Gpu(Box<GpuSettle>),
+}
+
+/// A CPU settle method other than the kernel's, with what it precomputed.
+enum CpuMethod {
+    QuasiNewton(cpu::quasi_newton::RestStiffness),
+    TwoLevel(cpu::two_level::CoarseSpace),
 }
 
 /// How the CPU backend settles. The GPU backend always takes the kernel's momentum-Jacobi
@@ -255,6 +261,11 @@ pub enum SettleMethod {
     /// stall or run out of evaluations; a settle that fails is an error, as with the Jacobi
     /// steps, with no retry.
     QuasiNewton,
+    /// The kernel's Jacobi steps, a coarse correction from a smoothed-aggregation space of the
+    /// rest stiffness after every residual check (`cpu/two_level.rs`). A candidate kept for its
+    /// measurements (`bench`): the correction helps where the strain is small and slows the
+    /// others, since the rest stiffness misjudges the strained tissue's soft modes too.
+    TwoLevel,
 }
 
 /// Settles or advances batches of simulations of one tissue on one backend.
@@ -285,7 +296,12 @@ impl Solver {
         if let Engine::Cpu(_, rest) = &mut self.engine {
             *rest = match method {
                 SettleMethod::Jacobi => None,
-                SettleMethod::QuasiNewton => Some(Box::new(cpu::quasi_newton::RestStiffness::new(&self.tissue)?)),
+                SettleMethod::QuasiNewton => {
+                    Some(Box::new(CpuMethod::QuasiNewton(cpu::quasi_newton::RestStiffness::new(&self.tissue)?)))
+                }
+                SettleMethod::TwoLevel => {
+                    Some(Box::new(CpuMethod::TwoLevel(cpu::two_level::CoarseSpace::new(&self.tissue)?)))
+                }
             };
         }
         Ok(self)
@@ -294,7 +310,10 @@ impl Solver {
     /// The settle method in use.
     pub fn method(&self) -> SettleMethod {
         match &self.engine {
-            Engine::Cpu(_, Some(_)) => SettleMethod::QuasiNewton,
+            Engine::Cpu(_, Some(method)) => match **method {
+                CpuMethod::QuasiNewton(_) => SettleMethod::QuasiNewton,
+                CpuMethod::TwoLevel(_) => SettleMethod::TwoLevel,
+            },
             _ => SettleMethod::Jacobi,
         }
     }
@@ -420,7 +439,11 @@ impl Solver {
         states: &mut [TissueState],
         drives: &[Drive],
     ) -> Result<Option<Vec<Result<SettleReport, SolveError>>>, SolveError> {
-        let Engine::Cpu(lanes, Some(rest)) = &self.engine else { return Ok(None) };
+        let Engine::Cpu(lanes, Some(method)) = &self.engine else { return Ok(None) };
+        let rest = match &**method {
+            CpuMethod::QuasiNewton(rest) => rest,
+            CpuMethod::TwoLevel(coarse) => return self.settle_two_level(lanes, coarse, states, drives).map(Some),
+        };
         let tissue = &*self.tissue;
         let params = &tissue.params;
         check_batch(tissue, states, drives)?;
@@ -458,13 +481,7 @@ impl Solver {
                         }
                         None => {}
                     }
-                    let rest_positions = &tissue.rest_positions_cm;
-                    state.positions_cm = displacements
-                        .iter()
-                        .zip(rest_positions)
-                        .map(|(d, r)| [r[0] + d[0], r[1] + d[1], r[2] + d[2]])
-                        .collect();
-                    state.steps_cm.iter_mut().for_each(|u| *u = [0.0; 3]);
+                    store_state(tissue, state, displacements, &vec![[0.0; 4]; tissue.node_count()]);
                     Ok(SettleReport {
                         steps,
                         max_residual_n: *outcome.residual_history_n.last().expect("the start is recorded"),
@@ -475,6 +492,84 @@ impl Solver {
                 })
                 .collect(),
         ))
+    }
+
+    /// Settles by the two-level method: per simulation its report or why it failed, the settled
+    /// states in `states`.
+    fn settle_two_level(
+        &self,
+        lanes: &cpu::settle::Lanes,
+        coarse: &cpu::two_level::CoarseSpace,
+        states: &mut [TissueState],
+        drives: &[Drive],
+    ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
+        let tissue = &*self.tissue;
+        let params = &tissue.params;
+        check_batch(tissue, states, drives)?;
+        // The best of the smoothers measured (momentum 0.5 or 0.85, relaxation 1 or 1.4, 5, 10
+        // or 25 steps, the momentum kept or dropped after a correction): the Jacobi settle's own.
+        let relaxation = params.relaxation;
+        let smoothing = params.check_interval_steps;
+        let uniforms = self.uniforms(states.len(), Mode::Settle, relaxation);
+        Ok(states
+            .par_iter_mut()
+            .zip(drives.par_iter())
+            .enumerate()
+            .map(|(b, (state, drive))| {
+                let mut buffers = initial_buffers(tissue, state, drive);
+                let mut control = Control::default();
+                let (mut steps, mut residuals, mut energies) = (0u32, Vec::new(), Vec::new());
+                let mut forces = Vec::new();
+                loop {
+                    let report = cpu::settle::settle(tissue, lanes, &uniforms, &mut buffers, &mut control);
+                    if report.non_finite != 0 {
+                        return Err(SolveError::Unstable {
+                            simulation: b,
+                            steps,
+                            reason: "a position or force became NaN or infinite".into(),
+                        });
+                    }
+                    residuals.push(report.max_residual_n);
+                    energies.push(report.energy_n_cm);
+                    if report.max_residual_n <= params.force_tolerance_n {
+                        break;
+                    }
+                    if steps >= params.max_steps {
+                        return Err(SolveError::NotConverged {
+                            simulation: b,
+                            steps,
+                            residual_n: report.max_residual_n,
+                            tolerance_n: params.force_tolerance_n,
+                        });
+                    }
+                    let half = control.parity as usize;
+                    let SimulationBuffers { displacements_cm, loads, sums, .. } = &mut buffers;
+                    let evaluations = cpu::two_level::correct(
+                        tissue,
+                        lanes,
+                        coarse,
+                        &uniforms,
+                        loads,
+                        &mut displacements_cm[half],
+                        sums,
+                        &mut forces,
+                    );
+                    sums.reported_half = None;
+                    steps += evaluations;
+                    control.iterations = smoothing;
+                    steps += smoothing;
+                }
+                let half = control.parity as usize;
+                store_state(tissue, state, &buffers.displacements_cm[half], &buffers.steps_cm);
+                Ok(SettleReport {
+                    steps,
+                    max_residual_n: *residuals.last().expect("the start is recorded"),
+                    energy_history_n_cm: energies,
+                    residual_history_n: residuals,
+                    relaxation,
+                })
+            })
+            .collect())
     }
 
     /// Runs a batch; per simulation its report or why it failed. Failed simulations' states
@@ -617,13 +712,7 @@ impl Solver {
                 continue;
             }
             let half = controls[b].parity as usize;
-            let rest = &tissue.rest_positions_cm;
-            state.positions_cm = buffer.displacements_cm[half]
-                .iter()
-                .zip(rest)
-                .map(|(d, r)| [r[0] + d[0], r[1] + d[1], r[2] + d[2]])
-                .collect();
-            state.steps_cm = buffer.steps_cm.iter().map(|p| [p[0], p[1], p[2]]).collect();
+            store_state(&tissue, state, &buffer.displacements_cm[half], &buffer.steps_cm);
         }
         Ok(histories
             .into_iter()
@@ -662,6 +751,17 @@ fn check_batch(tissue: &Tissue, states: &[TissueState], drives: &[Drive]) -> Res
         }
     }
     Ok(())
+}
+
+/// Writes a simulation's positions (the rest positions plus `displacements`) and its steps into
+/// `state`.
+fn store_state(tissue: &Tissue, state: &mut TissueState, displacements: &[[f32; 4]], steps: &[[f32; 4]]) {
+    state.positions_cm = displacements
+        .iter()
+        .zip(&tissue.rest_positions_cm)
+        .map(|(d, r)| [r[0] + d[0], r[1] + d[1], r[2] + d[2]])
+        .collect();
+    state.steps_cm = steps.iter().map(|p| [p[0], p[1], p[2]]).collect();
 }
 
 fn initial_buffers(tissue: &Tissue, state: &TissueState, drive: &Drive) -> SimulationBuffers {

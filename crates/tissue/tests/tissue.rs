@@ -131,6 +131,20 @@ fn the_quasi_newton_candidate_reaches_the_jacobi_equilibrium_and_says_when_it_ca
 }
 
 #[test]
+fn the_two_level_candidate_reaches_the_jacobi_equilibrium() {
+    let tissue = face();
+    let mut two_level = cpu(&tissue).with_method(SettleMethod::TwoLevel).expect("the coarse matrix factors");
+    assert_eq!(two_level.method(), SettleMethod::TwoLevel);
+    let drive = smile_pull(&tissue, 0.05);
+    let (mut a, mut b) = (TissueState::at_rest(&tissue), TissueState::at_rest(&tissue));
+    cpu(&tissue).settle(&mut a, &drive).expect("settles");
+    let report = two_level.settle(&mut b, &drive).expect("settles");
+    assert!(report.max_residual_n <= tissue.params.force_tolerance_n);
+    let (largest, apart) = displacements_apart_cm(&tissue, &a, &b);
+    assert!(apart < 3e-3 && largest > 0.05, "moved {largest} cm, {apart} cm apart");
+}
+
+#[test]
 fn energy_decreases_during_a_damped_settle() {
     let tissue = face();
     let mut state = TissueState::at_rest(&tissue);

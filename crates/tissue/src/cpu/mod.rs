@@ -3,3 +3,4 @@
 
 pub mod quasi_newton;
 pub mod settle;
+pub mod two_level;

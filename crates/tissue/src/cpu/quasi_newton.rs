@@ -50,6 +50,11 @@ impl RestStiffness {
     }
 
     /// The rest stiffness, not factored, and each free node's position in its order.
+    pub(crate) fn assemble_rest(tissue: &Tissue) -> (Envelope, Vec<usize>) {
+        Self::assemble(tissue)
+    }
+
+    /// The rest stiffness, not factored, and each free node's position in its order.
     fn assemble(tissue: &Tissue) -> (Envelope, Vec<usize>) {
         let free = 2 * tissue.surface_count();
         let is_free = |i: usize| i < free;
