@@ -40,8 +40,9 @@ truth, pooled over the point-frames of frames 1.. of every expression, their 95t
 the points left out (% of the point-frames whose truth is known), and the speed: flow
 computations per second, timing the calcOpticalFlow calls alone (forward and backward, after
 one untimed call per method), with cv2.setNumThreads(2) (--threads). Prints a Markdown table
-(with --per-expression, one more of each expression's mean error), and the truth's mean
-motion from frame 0 for scale. Exits non-zero, naming the file and what is wrong, on any
+(with --per-expression, one more of each expression's mean error; with --ours, one more of
+each method's and the project's mean errors on the point-frames both kept, so that accuracy
+is compared on the same points), and the truth's mean motion from frame 0 for scale. Exits non-zero, naming the file and what is wrong, on any
 error.
 """
 import argparse
@@ -266,6 +267,9 @@ class Score:
     def __init__(self):
         self.errors, self.left_out, self.known = [], 0, 0
         self.by_expression = {}
+        # Per point-frame whose truth is known, in one order for every method: its error, or
+        # NaN where the method left it out (to compare methods on the points both kept).
+        self.aligned = []
 
     def add(self, np, e, tracked):
         errors = []
@@ -276,9 +280,21 @@ class Score:
             self.left_out += int((known & ~kept).sum())
             both = known & kept
             errors.append(np.linalg.norm(positions[both] - e.truth_at[k][both], axis=1))
+            aligned = np.full(len(known), np.nan)
+            aligned[both] = errors[-1]
+            self.aligned.append(aligned[known])
         errors = np.concatenate(errors)
         self.errors.append(errors)
         self.by_expression[e.name] = float(errors.mean()) if errors.size else math.nan
+
+    def on_both(self, np, other):
+        """(this method's mean error, the other's, the share of point-frames) on the
+        point-frames that both kept."""
+        mine, theirs = np.concatenate(self.aligned), np.concatenate(other.aligned)
+        both = ~np.isnan(mine) & ~np.isnan(theirs)
+        if not both.any():
+            return math.nan, math.nan, 0.0
+        return float(mine[both].mean()), float(theirs[both].mean()), 100.0 * both.sum() / both.size
 
     def summary(self, np):
         errors = np.concatenate(self.errors) if self.errors else np.zeros(0)
@@ -364,6 +380,15 @@ def run(args, methods):
     for label, variant, score, speed in rows:
         mean, p95, left_out = score.summary(np)
         print(f"| {label} | {variant} | {number(mean, 3)} | {number(p95, 3)} | {number(left_out, 1)} | {number(speed, 1)} |")
+    if ours_score is not None:
+        print()
+        print("On the point-frames that both the project's tracker and each method kept:")
+        print()
+        print("| method | variant | kept by both (%) | its mean error (px) | the project's mean error (px) |")
+        print("| --- | --- | ---: | ---: | ---: |")
+        for label, variant, score, _ in rows[:-1]:
+            theirs, mine, share = score.on_both(np, ours_score)
+            print(f"| {label} | {variant} | {number(share, 1)} | {number(theirs, 3)} | {number(mine, 3)} |")
     if args.per_expression:
         print()
         print("Mean error (px) by expression:")
