@@ -237,8 +237,8 @@ struct Attempt {
 }
 
 enum Engine {
-    /// The CPU twin, with the springs and elements grouped for its SIMD lanes, and the rest
-    /// stiffness's factor when settles take the quasi-Newton method.
+    /// The CPU twin, with the springs and elements grouped for its SIMD lanes, and what a
+    /// candidate settle method precomputed when settles take one ([`Solver::with_method`]).
     Cpu(cpu::settle::Lanes, Option<Box<CpuMethod>>),
     Gpu(Box<GpuSettle>),
 }
@@ -291,7 +291,8 @@ impl Solver {
     }
 
     /// The same solver settling by `method` on the CPU backend (no change on the GPU). The
-    /// quasi-Newton method factors the tissue's rest stiffness here, once.
+    /// candidates factor what they need of the tissue's rest stiffness here, once; they settle
+    /// without the Jacobi steps' retries.
     pub fn with_method(mut self, method: SettleMethod) -> Result<Self, crate::envelope::NotPositiveDefinite> {
         if let Engine::Cpu(_, rest) = &mut self.engine {
             *rest = match method {
@@ -351,9 +352,11 @@ impl Solver {
         states: &mut [TissueState],
         drives: &[Drive],
     ) -> Result<Vec<SettleReport>, SolveError> {
+        let Engine::Cpu(lanes, Some(method)) = &self.engine else { return self.settle_jacobi(states, drives) };
         let mut work = states.to_vec();
-        let Some(outcomes) = self.settle_quasi_newton(&mut work, drives)? else {
-            return self.settle_jacobi(states, drives);
+        let outcomes = match &**method {
+            CpuMethod::QuasiNewton(rest) => self.settle_quasi_newton(lanes, rest, &mut work, drives)?,
+            CpuMethod::TwoLevel(coarse) => self.settle_two_level(lanes, coarse, &mut work, drives)?,
         };
         let reports = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
         states.clone_from_slice(&work);
@@ -431,67 +434,63 @@ impl Solver {
         }
     }
 
-    /// Settles by the quasi-Newton method when the CPU backend takes it: per simulation its
-    /// report or why it failed, the settled states in `states`; `None` when it does not.
-    #[allow(clippy::type_complexity)]
+    /// Settles by the quasi-Newton method: per simulation its report or why it failed, the
+    /// settled states in `states`.
     fn settle_quasi_newton(
         &self,
+        lanes: &cpu::settle::Lanes,
+        rest: &cpu::quasi_newton::RestStiffness,
         states: &mut [TissueState],
         drives: &[Drive],
-    ) -> Result<Option<Vec<Result<SettleReport, SolveError>>>, SolveError> {
-        let Engine::Cpu(lanes, Some(method)) = &self.engine else { return Ok(None) };
-        let rest = match &**method {
-            CpuMethod::QuasiNewton(rest) => rest,
-            CpuMethod::TwoLevel(coarse) => return self.settle_two_level(lanes, coarse, states, drives).map(Some),
-        };
+    ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
         let tissue = &*self.tissue;
         let params = &tissue.params;
         check_batch(tissue, states, drives)?;
         let uniforms = self.uniforms(states.len(), Mode::Settle, params.relaxation);
         let max_evaluations = cpu::quasi_newton::MAX_EVALUATIONS;
-        Ok(Some(
-            states
-                .par_iter_mut()
-                .zip(drives.par_iter())
-                .enumerate()
-                .map(|(b, (state, drive))| {
-                    let mut buffers = initial_buffers(tissue, state, drive);
-                    let SimulationBuffers { displacements_cm: [displacements, _], loads, sums, .. } = &mut buffers;
-                    let outcome = cpu::quasi_newton::settle(
-                        tissue,
-                        lanes,
-                        rest,
-                        &uniforms,
-                        loads,
-                        displacements,
-                        sums,
-                        params.force_tolerance_n,
-                        max_evaluations,
-                    );
-                    let steps = outcome.evaluations;
-                    match outcome.failure {
-                        Some((true, reason)) => return Err(SolveError::Unstable { simulation: b, steps, reason }),
-                        Some((false, _)) => {
-                            return Err(SolveError::NotConverged {
-                                simulation: b,
-                                steps,
-                                residual_n: *outcome.residual_history_n.last().expect("the start is recorded"),
-                                tolerance_n: params.force_tolerance_n,
-                            });
-                        }
-                        None => {}
+        Ok(states
+            .par_iter_mut()
+            .zip(drives.par_iter())
+            .enumerate()
+            .map(|(b, (state, drive))| {
+                let mut buffers = initial_buffers(tissue, state, drive);
+                let SimulationBuffers { displacements_cm: [displacements, _], loads, sums, .. } = &mut buffers;
+                let outcome = cpu::quasi_newton::settle(
+                    tissue,
+                    lanes,
+                    rest,
+                    &uniforms,
+                    loads,
+                    displacements,
+                    sums,
+                    params.force_tolerance_n,
+                    max_evaluations,
+                );
+                let steps = outcome.evaluations;
+                match outcome.failure {
+                    Some(cpu::quasi_newton::Failure::Unstable(reason)) => {
+                        return Err(SolveError::Unstable { simulation: b, steps, reason });
                     }
-                    store_state(tissue, state, displacements, &vec![[0.0; 4]; tissue.node_count()]);
-                    Ok(SettleReport {
-                        steps,
-                        max_residual_n: *outcome.residual_history_n.last().expect("the start is recorded"),
-                        energy_history_n_cm: outcome.energy_history_n_cm,
-                        residual_history_n: outcome.residual_history_n,
-                        relaxation: params.relaxation,
-                    })
+                    Some(cpu::quasi_newton::Failure::OutOfEvaluations) => {
+                        return Err(SolveError::NotConverged {
+                            simulation: b,
+                            steps,
+                            residual_n: *outcome.residual_history_n.last().expect("the start is recorded"),
+                            tolerance_n: params.force_tolerance_n,
+                        });
+                    }
+                    None => {}
+                }
+                store_state(tissue, state, displacements, &vec![[0.0; 4]; tissue.node_count()]);
+                Ok(SettleReport {
+                    steps,
+                    max_residual_n: *outcome.residual_history_n.last().expect("the start is recorded"),
+                    energy_history_n_cm: outcome.energy_history_n_cm,
+                    residual_history_n: outcome.residual_history_n,
+                    relaxation: params.relaxation,
                 })
-                .collect(),
-        ))
+            })
+            .collect())
     }
 
     /// Settles by the two-level method: per simulation its report or why it failed, the settled

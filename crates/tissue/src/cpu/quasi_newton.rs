@@ -1,14 +1,16 @@
-//! The quasi-Newton settle on the CPU: limited-memory BFGS on the tissue's potential energy,
-//! its first guess of the inverse stiffness the exact inverse of the rest stiffness (factored
-//! once per tissue by [`RestStiffness::new`]), with a backtracking line search on the energy.
+//! The quasi-Newton settle on the CPU, a measured candidate (not the default): limited-memory
+//! BFGS on the tissue's potential energy, its first guess of the inverse stiffness the exact
+//! inverse of the rest stiffness (factored once per tissue by [`RestStiffness::new`]), with a
+//! backtracking line search on the energy.
 //!
-//! Why: the momentum-Jacobi step scales each node by its own stiffness, so the soft, balanced
-//! modes of the face (the inner brow where frontalis and corrugator meet, the lips) relax over
-//! hundreds of steps. The rest stiffness knows them all: with no strain past the biphasic knee
-//! and small rotations one step of it lands on the equilibrium, and the memory corrects for
-//! the stiffening and the rotations in a few more. The forces, energy and skull contact are the
-//! twin's (`settle.rs`: [`forces_and_energy`], [`project_out_of_skull`]), and the settle ends
-//! on the same residual test, so it reaches the same equilibrium.
+//! The idea: the momentum-Jacobi step scales each node by its own stiffness, so the soft,
+//! balanced modes of the face (the inner brow where frontalis and corrugator meet, the lips)
+//! relax over hundreds of steps, where the rest stiffness knows them all. What was measured
+//! (`bench`): under small loads one step cuts the residual a hundredfold, but a preset's forces
+//! turn the springs far from their rest directions, where the rest stiffness is no guide, and
+//! most presets stall or run out of evaluations. The forces, energy and skull contact are the
+//! twin's (`settle.rs`: [`forces_and_energy`], [`project_out_of_skull`]), and the settle ends on
+//! the same residual test, so what it settles is an equilibrium of the same model.
 
 use super::settle::{Lanes, NodeSums, forces_and_energy, project_out_of_skull};
 use crate::envelope::{Envelope, NotPositiveDefinite, reverse_cuthill_mckee};
@@ -157,9 +159,17 @@ pub struct Outcome {
     pub residual_history_n: Vec<f32>,
     /// Potential energy after each step, the start first (N·cm).
     pub energy_history_n_cm: Vec<f32>,
-    /// Why it failed, if it did: `Some(true)` for an unstable settle (no descent, a
-    /// non-finite value), `Some(false)` for one that ran out of evaluations.
-    pub failure: Option<(bool, String)>,
+    /// Why it failed, if it did.
+    pub failure: Option<Failure>,
+}
+
+/// Why a quasi-Newton settle failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Failure {
+    /// No step lowers the energy, or a value is not finite: what was seen.
+    Unstable(String),
+    /// The evaluations ran out before the residual reached the tolerance.
+    OutOfEvaluations,
 }
 
 fn max_residual(forces: &[Vec3], free: usize) -> f32 {
@@ -193,7 +203,7 @@ pub fn settle(
         failure: None,
     };
     if !finite {
-        outcome.failure = Some((true, "a force or the energy at the start is NaN or infinite".into()));
+        outcome.failure = Some(Failure::Unstable("a force or the energy at the start is NaN or infinite".into()));
         return outcome;
     }
     let flat = |forces: &[Vec3]| -> Vec<f64> {
@@ -209,7 +219,7 @@ pub fn settle(
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
     while *outcome.residual_history_n.last().expect("the start is recorded") > tolerance_n {
         if outcome.evaluations >= max_evaluations {
-            outcome.failure = Some((false, String::new()));
+            outcome.failure = Some(Failure::OutOfEvaluations);
             return outcome;
         }
         // Two-loop recursion: direction = -H gradient, H₀ = K⁻¹.
@@ -260,8 +270,9 @@ pub fn settle(
             step *= 0.5;
         }
         let Some(trial_energy) = accepted else {
-            outcome.failure =
-                Some((true, format!("no step along the quasi-Newton direction lowers the energy {energy:e} N·cm")));
+            outcome.failure = Some(Failure::Unstable(format!(
+                "no step along the quasi-Newton direction lowers the energy {energy:e} N·cm"
+            )));
             return outcome;
         };
         let new_gradient = flat(&trial_forces);
