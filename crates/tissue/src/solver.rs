@@ -264,7 +264,9 @@ pub enum SettleMethod {
     /// The kernel's Jacobi steps, a coarse correction from a smoothed-aggregation space of the
     /// rest stiffness after every residual check (`cpu/two_level.rs`). A candidate kept for its
     /// measurements (`bench`): the correction helps where the strain is small and slows the
-    /// others, since the rest stiffness misjudges the strained tissue's soft modes too.
+    /// others, since the rest stiffness misjudges the strained tissue's soft modes too; it
+    /// fails on AU18, and on frame 357 of a long real sequence (472 frames of MediaPipe
+    /// landmarks: residual 4.6 N after 4,000 steps).
     TwoLevel,
 }
 
