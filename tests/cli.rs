@@ -462,6 +462,30 @@ fn a_focal_length_needs_the_principal_point_and_is_reported() {
 }
 
 #[test]
+fn an_automatic_focal_length_needs_landmark_tracks_and_their_image_size_and_says_what_it_found() {
+    let dir = scratch("focal-auto");
+    std::fs::write(dir.join("t.csv"), real_track(12, |_, l| Some(l.into()))).unwrap();
+    let (ok, code, stderr) = estimate_in(&dir, &["--tracks", "t.csv", "--out", "out", "--focal-px", "auto"]);
+    assert!(!ok && code == Some(1) && stderr.contains("--image-size"), "{stderr}");
+    assert!(!dir.join("out").exists());
+    std::fs::create_dir_all(dir.join("frames")).unwrap();
+    let (ok, code, stderr) = estimate_in(&dir, &["frames", "--out", "out", "--focal-px", "auto"]);
+    assert!(!ok && code == Some(1) && stderr.contains("--tracks"), "{stderr}");
+    // The shipped track's first twelve frames: a smile with the head nearly still. Whether
+    // they tell the focal length or not, the run says which and goes on.
+    let (ok, _, stderr) =
+        estimate_in(&dir, &["--tracks", "t.csv", "--out", "out", "--focal-px", "auto", "--image-size", "640x360"]);
+    assert!(ok, "{stderr}");
+    let pose = &report(&dir.join("out"))["head_pose"];
+    if stderr.contains("focal length from the sequence") {
+        assert_eq!(pose["kind"], "rigid, perspective", "{stderr}");
+    } else {
+        assert!(stderr.contains("does not tell the focal length"), "{stderr}");
+        assert_eq!(pose["kind"], "affine");
+    }
+}
+
+#[test]
 fn frames_followed_by_flow_need_the_neutral_frames_points_inside_it() {
     let dir = scratch("flow");
     std::fs::create_dir_all(dir.join("frames")).unwrap();

@@ -360,3 +360,34 @@ fn the_motion_error_ratio_is_0_for_the_true_motion_1_for_none_and_blind_to_the_n
     assert!(motion_error_ratio(&shifted, &truth).unwrap() < 1e-6);
     assert_eq!(motion_error_ratio(&still, &still), None, "no motion to compare");
 }
+
+/// The frames of `ramp` as points by vertex (px).
+fn by_vertex(ramp: &[Vec<Option<Vec2>>]) -> Vec<BTreeMap<u32, Vec2>> {
+    ramp.iter().map(|frame| frame.iter().enumerate().filter_map(|(v, p)| Some((v as u32, (*p)?))).collect()).collect()
+}
+
+#[test]
+fn a_turning_head_tells_the_cameras_focal_length_and_a_still_one_does_not() {
+    let (model, test) = setup();
+    let camera = &model.camera;
+    let (width, height) = (camera.intrinsics.width_px as f32, camera.intrinsics.height_px as f32);
+    let diagonal = width.hypot(height);
+    let principal = Vec2::from(camera.intrinsics.principal_px);
+    let truth = camera.intrinsics.focal_px[0];
+    let rest = &model.face.tissue.rest_positions_cm;
+    let estimate = |ramp: &[Vec<Option<Vec2>>]| {
+        muscle_face::fitting::estimate_focal_px(rest, &by_vertex(ramp), 0, principal, diagonal, camera.pose.rotation())
+    };
+    for expression in [&EXPRESSIONS[0], &EXPRESSIONS[2]] {
+        let turning = estimate(&test.turning_ramp(expression, Some(HeadTurn::DEFAULT)).unwrap());
+        let focal = turning.focal_px.unwrap_or_else(|| panic!("{}: not told, {:?}", expression.name, turning.curve));
+        eprintln!("{}: {focal} px (truth {truth}), {:?}", expression.name, turning.curve);
+        assert!((focal / truth - 1.0).abs() < 0.2, "{}: {focal} px against {truth}", expression.name);
+        let still = estimate(&test.ramp(expression).unwrap());
+        assert_eq!(
+            still.focal_px, None,
+            "{}: a still head told {:?}: {:?}",
+            expression.name, still.focal_px, still.curve
+        );
+    }
+}

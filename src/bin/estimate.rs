@@ -108,8 +108,12 @@ struct Args {
     /// The camera's focal length in pixels: the head pose becomes a rigid 3D rotation and
     /// translation seen in perspective, so a turning head is not taken for expression (without
     /// it, an affine camera). E.g. the image width ÷ (2 tan(horizontal field of view ÷ 2)).
+    /// `auto` estimates it from landmark tracks (--tracks, --openface or the shipped track; the
+    /// image size from --image-size) as the focal length under which the stable points move
+    /// most like one rigid head; a sequence whose head hardly turns does not tell it, and is
+    /// estimated with the affine camera.
     #[arg(long, value_parser = parse_focal, allow_negative_numbers = true)]
-    focal_px: Option<f32>,
+    focal_px: Option<Focal>,
     /// The camera's principal point X,Y in pixels (with --focal-px; default: the image's
     /// centre, known from the frames or --image-size).
     #[arg(long, value_parser = parse_point, requires = "focal_px")]
@@ -172,11 +176,65 @@ fn parse_fps(text: &str) -> Result<f32, String> {
     }
 }
 
-fn parse_focal(text: &str) -> Result<f32, String> {
-    match text.trim().parse::<f32>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e6 => Ok(v),
-        _ => Err(format!("'{text}' is not a focal length: give pixels above 0, e.g. 600")),
+/// `--focal-px`: pixels, or estimated from the sequence.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Focal {
+    Px(f32),
+    Auto,
+}
+
+fn parse_focal(text: &str) -> Result<Focal, String> {
+    if text.trim() == "auto" {
+        return Ok(Focal::Auto);
     }
+    match text.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e6 => Ok(Focal::Px(v)),
+        _ => Err(format!("'{text}' is not a focal length: give pixels above 0, e.g. 600, or auto")),
+    }
+}
+
+/// The focal length `--focal-px auto` estimates from `input`'s landmark frames, or `None`
+/// (with a notice) when the sequence does not tell it.
+fn auto_focal(args: &Args, model: &muscle_face::estimate::Model, input: &Input) -> Result<Option<f32>> {
+    let limits = tracks::ReadLimits {
+        max_gap_frames: args.max_gap,
+        ..tracks::ReadLimits::new(model.face.tissue.surface_count())
+    };
+    let read_all = |mut reader: tracks::TracksReader| -> Result<Vec<tracks::FramePoints>> {
+        let mut frames = Vec::new();
+        while let Some(frame) = reader.next_frame()? {
+            frames.push(frame);
+        }
+        Ok(frames)
+    };
+    let (frames, size) = match input {
+        Input::Tracks(path) => (read_all(tracks::TracksReader::open(path, limits)?)?, args.image_size),
+        Input::OpenFace(path) => (tracks::read_openface(path, limits, args.min_confidence)?, args.image_size),
+        Input::BuiltInTrack => {
+            let track = muscle_face::assets::Assets::from_env().read(muscle_face::assets::REAL_TRACK)?;
+            let reader = Box::new(std::io::Cursor::new(track.bytes));
+            let size = Some(muscle_face::assets::REAL_TRACK_SIZE_PX);
+            (read_all(tracks::TracksReader::from_reader(std::path::Path::new(&track.name), reader, limits)?)?, size)
+        }
+        _ => bail!(
+            "--focal-px auto estimates the focal length from landmark tracks: give --tracks or --openface (or a number of pixels)"
+        ),
+    };
+    let [width, height] =
+        size.context("--focal-px auto needs the tracks' image size: give --image-size WIDTHxHEIGHT")?.map(|s| s as f32);
+    let principal = args.principal_px.unwrap_or([0.5 * width, 0.5 * height]);
+    let estimate = muscle_face::pipeline::estimate_focal(model, &frames, args.neutral, principal, [width, height])?;
+    match estimate.focal_px {
+        Some(focal) => eprintln!(
+            "focal length from the sequence: {focal:.0} px (principal point {:.1}, {:.1} px)",
+            principal[0], principal[1]
+        ),
+        None => eprintln!(
+            "notice: the sequence does not tell the focal length (its head hardly turns: the best, {:.0} px, explains the points no better than a long lens); the affine head pose is used",
+            estimate.best_px
+        ),
+    }
+    Ok(estimate.focal_px)
 }
 
 fn parse_point(text: &str) -> Result<[f32; 2], String> {
@@ -283,6 +341,11 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         eprintln!("no input given: using the shipped real landmark track {name}");
         Input::BuiltInTrack
     };
+    let focal_px = match args.focal_px {
+        Some(Focal::Px(focal)) => Some(focal),
+        Some(Focal::Auto) => auto_focal(&args, &model, &input)?,
+        None => None,
+    };
     let read = ReadOptions {
         max_gap_frames: args.max_gap,
         min_openface_confidence: args.min_confidence,
@@ -305,8 +368,8 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
             },
             ..RefineParams::default()
         }),
-        focal_px: args.focal_px,
-        principal_px: args.principal_px,
+        focal_px,
+        principal_px: focal_px.and(args.principal_px),
         ..EstimateParams::default()
     };
     let backend = gpu::Backend::resolve(request, |notice| eprintln!("notice: {notice}"))?;

@@ -93,6 +93,9 @@ enum Given {
     AllPointsTurning,
     /// As `AllPointsTurning`, the camera's focal length given: a rigid head pose in perspective.
     AllPointsTurningFocal,
+    /// As `AllPointsTurningFocal`, the focal length estimated from the sequence
+    /// (`fitting::estimate_focal_px`, as `estimate --focal-px auto` does).
+    AllPointsTurningEstimatedFocal,
     FeaturePoints,
 }
 
@@ -145,6 +148,7 @@ fn main() -> Result<()> {
         Given::AllPointsFocal,
         Given::AllPointsTurning,
         Given::AllPointsTurningFocal,
+        Given::AllPointsTurningEstimatedFocal,
         Given::FeaturePoints,
     ];
     for given in blocks {
@@ -153,9 +157,14 @@ fn main() -> Result<()> {
             Given::AllPointsFocal => "all 468, --focal-px",
             Given::AllPointsTurning => "all 468, head turning",
             Given::AllPointsTurningFocal => "all 468, head turning, --focal-px",
+            Given::AllPointsTurningEstimatedFocal => "all 468, head turning, --focal-px auto",
             Given::FeaturePoints => "42 feature points",
         };
-        let turn = matches!(given, Given::AllPointsTurning | Given::AllPointsTurningFocal).then_some(HeadTurn::DEFAULT);
+        let turn = matches!(
+            given,
+            Given::AllPointsTurning | Given::AllPointsTurningFocal | Given::AllPointsTurningEstimatedFocal
+        )
+        .then_some(HeadTurn::DEFAULT);
         let params = if matches!(given, Given::AllPointsFocal | Given::AllPointsTurningFocal) {
             focal_params.clone()
         } else {
@@ -167,6 +176,17 @@ fn main() -> Result<()> {
             let frames = muscle_face::out_of_model::as_points(&truth, |v| {
                 given != Given::FeaturePoints || feature_vertices.contains(&v)
             });
+            let mut params = params.clone();
+            let mut label = label.to_string();
+            if given == Given::AllPointsTurningEstimatedFocal {
+                let intrinsics = &model.camera.intrinsics;
+                let size = [intrinsics.width_px as f32, intrinsics.height_px as f32];
+                let estimate =
+                    muscle_face::pipeline::estimate_focal(&model, &frames, 0, intrinsics.principal_px, size)?;
+                let focal = estimate.focal_px.context("the turning head did not tell the focal length")?;
+                label = format!("{label} ({focal:.0} px; true {:.0})", intrinsics.focal_px[0]);
+                params = EstimateParams { focal_px: Some(focal), ..focal_params.clone() };
+            }
             let input = Input::Points { name: format!("{} ({label})", expression.name), frames };
             let estimation = Estimation::open(model.clone(), input, &ReadOptions::default(), &params, backend)?;
             let Estimated { frames, missing } = estimation.collect(&mut Silent)?;

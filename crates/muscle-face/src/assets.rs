@@ -29,6 +29,8 @@ pub const FEATURE_POINTS: &str = "feature_points.toml";
 pub const CAMERA: &str = "camera/default.toml";
 /// The shipped real landmark track, the default input of `estimate`.
 pub const REAL_TRACK: &str = "samples/real-smile-mediapipe-landmarks.csv";
+/// The image size of the video [`REAL_TRACK`] was landmarked on (px).
+pub const REAL_TRACK_SIZE_PX: [u32; 2] = [640, 360];
 
 /// py-feat's map from FACS action units to the MediaPipe mesh, for out-of-model tests.
 pub const AU_MESH: &str = "pyfeat-au-mesh/au_to_mesh_pls_v4.json";

@@ -485,6 +485,118 @@ impl RigidPose {
     }
 }
 
+/// What a sequence says of its camera's focal length ([`estimate_focal_px`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FocalEstimate {
+    /// The focal length whose rigid head explains the stable points best (px); `None` when the
+    /// sequence does not tell: its best residual is not [`FOCAL_MIN_GAIN`] below the nearly
+    /// affine camera's (the longest focal length tried), as when the head does not turn.
+    pub focal_px: Option<f32>,
+    /// The focal length with the least residual, told or not (px).
+    pub best_px: f32,
+    /// Per focal length tried, from the shortest, the rms image error of the stable points
+    /// kept by the trimmed pose fits (px).
+    pub curve: Vec<(f32, f32)>,
+}
+
+/// The focal lengths [`estimate_focal_px`] tries, as multiples of the image's diagonal: 0.5
+/// (a 90° diagonal field of view) to 16 (a long lens, nearly an affine camera), a quarter
+/// octave apart; the best is refined between its neighbours.
+pub const FOCAL_DIAGONALS: (f32, f32) = (0.5, 16.0);
+
+/// The sequence tells its focal length when the best residual is below this share of the
+/// longest focal length's.
+pub const FOCAL_MIN_GAIN: f32 = 0.9;
+
+/// The focal length (px) under which the stable points of every frame are best explained as
+/// one rigid head, seen through a pinhole at `principal_px`: per focal length, the head's
+/// shape is the neutral frame's stable points put on their rays at the model's depth under the
+/// neutral frame's pose (as the rigid head pose does), each frame's pose is fitted to it,
+/// trimmed of its worst fifth, and the kept points' image errors are summed. `frames` holds
+/// each frame's points by vertex, `neutral` the index of the neutral one, `rest_cm` the model's
+/// rest face and `rotation` the model's turn toward the camera (the first guess of a pose).
+/// Only a head that turns tells the focal length: the further from the image plane a point
+/// lies, the more perspective moves it.
+pub fn estimate_focal_px(
+    rest_cm: &[[f32; 3]],
+    frames: &[std::collections::BTreeMap<u32, Vec2>],
+    neutral: usize,
+    principal_px: Vec2,
+    diagonal_px: f32,
+    rotation: Mat3,
+) -> FocalEstimate {
+    let residual = |focal_px: f32| -> f32 {
+        let pinhole = Pinhole { focal_px, principal_px };
+        let pairs = |points: &std::collections::BTreeMap<u32, Vec2>, shape: &dyn Fn(u32) -> Option<Vec3>| {
+            STABLE_VERTICES
+                .iter()
+                .filter_map(|&v| Some((shape(v)?, *points.get(&v)?)))
+                .unzip::<Vec3, Vec2, Vec<Vec3>, Vec<Vec2>>()
+        };
+        let rest = |v: u32| rest_cm.get(v as usize).map(|&p| Vec3::from(p));
+        let (from, to) = pairs(&frames[neutral], &rest);
+        let Some(neutral_pose) = RigidPose::initial(&pinhole, &from, &to, rotation)
+            .and_then(|start| RigidPose::fit_trimmed(&pinhole, &from, &to, 0.2, &start, None))
+        else {
+            return f32::INFINITY;
+        };
+        let head: std::collections::BTreeMap<u32, Vec3> = STABLE_VERTICES
+            .iter()
+            .filter_map(|&v| Some((v, neutral_pose.head_point(&pinhole, *frames[neutral].get(&v)?, rest(v)?))))
+            .collect();
+        let (mut total, mut count) = (0.0f64, 0usize);
+        let mut last = neutral_pose;
+        for points in frames {
+            let (from, to) = pairs(points, &|v| head.get(&v).copied());
+            let Some(pose) = RigidPose::fit_trimmed(&pinhole, &from, &to, 0.2, &last, None) else { continue };
+            let mut errors: Vec<f32> = from
+                .iter()
+                .zip(&to)
+                .map(|(&x, &p)| pose.apply(&pinhole, x).map_or(f32::INFINITY, |q| q.distance_squared(p)))
+                .collect();
+            errors.sort_by(f32::total_cmp);
+            let keep = (errors.len() as f32 * 0.8).ceil() as usize;
+            total += errors[..keep].iter().map(|&e| e as f64).sum::<f64>();
+            count += keep;
+            last = pose;
+        }
+        if count == 0 { f32::INFINITY } else { (total / count as f64).sqrt() as f32 }
+    };
+    let (shortest, longest) = FOCAL_DIAGONALS;
+    let steps = (4.0 * (longest / shortest).log2()).round() as i32;
+    let mut curve: Vec<(f32, f32)> = (0..=steps)
+        .map(|k| {
+            let focal = diagonal_px * shortest * 2f32.powf(k as f32 / 4.0);
+            (focal, residual(focal))
+        })
+        .collect();
+    let best = (0..curve.len()).min_by(|&a, &b| curve[a].1.total_cmp(&curve[b].1)).expect("candidates");
+    // Golden-section search between the best's neighbours, in log focal length.
+    let (mut low, mut high) = (curve[best.saturating_sub(1)].0.ln(), curve[(best + 1).min(curve.len() - 1)].0.ln());
+    let golden = 0.618_034f32;
+    let (mut a, mut b) = (high - golden * (high - low), low + golden * (high - low));
+    let (mut fa, mut fb) = (residual(a.exp()), residual(b.exp()));
+    for _ in 0..12 {
+        if fa < fb {
+            high = b;
+            (b, fb) = (a, fa);
+            a = high - golden * (high - low);
+            fa = residual(a.exp());
+        } else {
+            low = a;
+            (a, fa) = (b, fb);
+            b = low + golden * (high - low);
+            fb = residual(b.exp());
+        }
+    }
+    let (refined, refined_rms) = if fa < fb { (a.exp(), fa) } else { (b.exp(), fb) };
+    let (best_px, best_rms) = if refined_rms < curve[best].1 { (refined, refined_rms) } else { curve[best] };
+    curve.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let longest_rms = curve.last().expect("candidates").1;
+    let told = best_rms.is_finite() && best_rms < FOCAL_MIN_GAIN * longest_rms;
+    FocalEstimate { focal_px: told.then_some(best_px), best_px, curve }
+}
+
 /// MediaPipe landmarks (canonical-mesh vertices) that facial expressions move least: the nose
 /// from its lower bridge to its tip, and the face's edge from the temples to the cheekbones'
 /// level: the model moves each by 1.2-2.8 px at most under any preset, any single muscle at

@@ -85,6 +85,34 @@ impl Default for ReadOptions {
     }
 }
 
+/// What the landmark frames `frames` tell of their camera's focal length
+/// ([`crate::fitting::estimate_focal_px`] on the model's stable vertices; `estimate --focal-px
+/// auto`): `neutral_frame` is the frame number of the neutral face, `principal_px` the
+/// principal point and `image_size_px` the image's width and height (px).
+pub fn estimate_focal(
+    model: &Model,
+    frames: &[FramePoints],
+    neutral_frame: usize,
+    principal_px: [f32; 2],
+    image_size_px: [f32; 2],
+) -> Result<crate::fitting::FocalEstimate> {
+    let neutral = frames
+        .iter()
+        .position(|f| f.frame == neutral_frame)
+        .with_context(|| format!("the neutral frame {neutral_frame} has no points"))?;
+    let by_vertex: Vec<BTreeMap<u32, glam::Vec2>> =
+        frames.iter().map(|f| f.points_px.iter().map(|(&v, &p)| (v, glam::Vec2::from(p))).collect()).collect();
+    let [width, height] = image_size_px;
+    Ok(crate::fitting::estimate_focal_px(
+        &model.face.tissue.rest_positions_cm,
+        &by_vertex,
+        neutral,
+        glam::Vec2::from(principal_px),
+        width.hypot(height),
+        model.camera.pose.rotation(),
+    ))
+}
+
 /// What an [`Estimation`] hands out, in frame order.
 // Events are handed out one at a time and most are `Estimated`: boxing it would only add an
 // allocation a frame.
@@ -476,7 +504,7 @@ impl Estimation {
             Input::BuiltInTrack => {
                 let assets = crate::assets::Assets::from_env();
                 let track = assets.read(crate::assets::REAL_TRACK)?;
-                let limits = ReadLimits { image_size_px: Some([640, 360]), ..limits };
+                let limits = ReadLimits { image_size_px: Some(crate::assets::REAL_TRACK_SIZE_PX), ..limits };
                 let name = PathBuf::from(&track.name);
                 let reader = Box::new(std::io::Cursor::new(track.bytes));
                 let info = InputInfo {
