@@ -62,8 +62,18 @@ pub struct LucasKanade {
     /// with r = 4, 5, 6, 7, 8, 9 the points kept were 0.60, 0.64, 0.68, 0.74, 0.78, 0.83 px from
     /// the truth and 14.8, 13.4, 12.7, 12.4, 12.0, 12.0 % were left out; the regenerated face
     /// was 2.75, 2.75, 2.42, 2.42, 2.41, 2.42 px from it. A smaller window deforms less with the
-    /// skin but holds less texture.
+    /// skin but holds less texture. (Those figures are of the uniform window, before
+    /// `window_sigma_share`.)
     pub finest_window_radius_px: usize,
+    /// The window's pixels are weighted by a Gaussian of this share of its radius about the
+    /// point (0: every pixel alike), so the skin's motion at the point counts more than at the
+    /// window's edge, where an expression deforms it away from a shift. Measured as above,
+    /// with r = 6 at the finest level: shares 0, 0.35, 0.5, 0.6 gave points kept 0.68, 0.59,
+    /// 0.63, 0.64 px from the truth, 12.7, 16.2, 12.0, 11.3 % left out, the regenerated face
+    /// 2.33, 2.28, 2.22, 2.23 px; on the point-frames that DIS medium also kept, 0.654, 0.561,
+    /// 0.601, 0.615 px against its 0.635, 0.599, 0.634, 0.637. With r = 8, 0.4 and 0.5 gave
+    /// 2.29 and 2.30 px, with r = 5 and 0.6 2.33 px.
+    pub window_sigma_share: f32,
     /// Pyramid levels used (the pyramids may have more).
     pub levels: usize,
     /// Gauss–Newton steps per level at most.
@@ -90,6 +100,7 @@ impl Default for LucasKanade {
         Self {
             window_radius_px: 7,
             finest_window_radius_px: 6,
+            window_sigma_share: 0.5,
             levels: 4,
             max_iterations: 20,
             epsilon_px: 0.01,
@@ -106,7 +117,7 @@ impl Default for LucasKanade {
 struct Template {
     /// Its values less their mean.
     values: Vec<f32>,
-    /// The gradient at each of its pixels.
+    /// The gradient at each of its pixels, times the pixel's weight.
     gradients: Vec<Vec2>,
     /// Σ (value − mean) × gradient.
     value_gradient: Vec2,
@@ -334,8 +345,9 @@ impl LucasKanade {
         Track { position_px, status: TrackStatus::Tracked, round_trip_px: None }
     }
 
-    /// The window of `from`'s level `level` about `at`: values less their mean, gradients, and
-    /// the structure tensor's inverse and smaller eigenvalue (per pixel).
+    /// The window of `from`'s level `level` about `at`: values less their mean, gradients times
+    /// the pixels' weights, and the weighted structure tensor's inverse and smaller eigenvalue
+    /// (per pixel).
     fn template(&self, from: &Pyramid, level: usize, at: Vec2) -> Template {
         let r = if level == 0 { self.finest_window_radius_px } else { self.window_radius_px };
         let count = (2 * r + 1) * (2 * r + 1);
@@ -346,12 +358,27 @@ impl LucasKanade {
         for_window(gy, at, r, |k, g| gradients[k].y = g);
         let mean = values.iter().sum::<f32>() / count as f32;
         values.iter_mut().for_each(|v| *v -= mean);
+        // The Gaussian weights, separable: a row's times a column's, scaled to sum to the
+        // pixel count (so the tensor's eigenvalue per pixel keeps its scale).
+        let side = 2 * r + 1;
+        let sigma = self.window_sigma_share * r as f32;
+        let profile: Vec<f32> = (0..side)
+            .map(|i| {
+                let d = i as f32 - r as f32;
+                if sigma > 0.0 { (-0.5 * (d / sigma).powi(2)).exp() } else { 1.0 }
+            })
+            .collect();
+        let scale = count as f32 / profile.iter().sum::<f32>().powi(2);
         let (mut xx, mut xy, mut yy) = (0.0f32, 0.0f32, 0.0f32);
         let (mut value_gradient, mut gradient_sum) = (Vec2::ZERO, Vec2::ZERO);
-        for (g, v) in gradients.iter().zip(&values) {
-            (xx, xy, yy) = (xx + g.x * g.x, xy + g.x * g.y, yy + g.y * g.y);
-            value_gradient += *v * *g;
-            gradient_sum += *g;
+        for ((row_g, row_v), &py) in gradients.chunks_mut(side).zip(values.chunks(side)).zip(&profile) {
+            for ((g, v), &px) in row_g.iter_mut().zip(row_v).zip(&profile) {
+                let w = scale * px * py;
+                (xx, xy, yy) = (xx + w * g.x * g.x, xy + w * g.x * g.y, yy + w * g.y * g.y);
+                *g *= w;
+                value_gradient += *v * *g;
+                gradient_sum += *g;
+            }
         }
         let tensor = Mat2::from_cols(Vec2::new(xx, xy), Vec2::new(xy, yy));
         let half_trace = 0.5 * (xx + yy);

@@ -52,10 +52,20 @@ fn worst_error(tracker: &LucasKanade, motion: impl Fn(Vec2) -> Vec2, second: Gre
         .fold(0.0, f32::max)
 }
 
+/// The tracker with every pixel of its windows weighted alike.
+fn uniform() -> LucasKanade {
+    LucasKanade { window_sigma_share: 0.0, ..LucasKanade::default() }
+}
+
 #[test]
-fn a_subpixel_shift_is_recovered_within_a_twentieth_of_a_pixel() {
+fn a_subpixel_shift_is_recovered_within_a_twelfth_of_a_pixel() {
     let shift = Vec2::new(3.3, -1.7);
-    let worst = worst_error(&LucasKanade::default(), |p| p + shift, image(|q| texture(q - shift)));
+    let second = || image(|q| texture(q - shift));
+    let worst = worst_error(&LucasKanade::default(), |p| p + shift, second());
+    assert!(worst < 0.08, "{worst} px");
+    // The Gaussian weights trade some precision on a pure shift (fewer pixels count) for
+    // following skin that deforms: a uniform window recovers it within a twentieth.
+    let worst = worst_error(&uniform(), |p| p + shift, second());
     assert!(worst < 0.05, "{worst} px");
 }
 
@@ -90,11 +100,13 @@ fn a_turn_and_a_zoom_are_followed_within_a_third_of_a_pixel() {
 #[test]
 fn a_change_of_brightness_or_contrast_does_not_move_the_points() {
     let shift = Vec2::new(1.5, 2.5);
-    let brighter = worst_error(&LucasKanade::default(), |p| p + shift, image(|q| 25.0 + texture(q - shift)));
-    assert!(brighter < 0.05, "{brighter} px");
-    // The light turned down to 60 %: the texture's contrast falls with it.
-    let dimmer = worst_error(&LucasKanade::default(), |p| p + shift, image(|q| 0.6 * texture(q - shift) + 30.0));
-    assert!(dimmer < 0.05, "{dimmer} px");
+    for (tracker, bound) in [(LucasKanade::default(), 0.08), (uniform(), 0.05)] {
+        let brighter = worst_error(&tracker, |p| p + shift, image(|q| 25.0 + texture(q - shift)));
+        assert!(brighter < bound, "{brighter} px");
+        // The light turned down to 60 %: the texture's contrast falls with it.
+        let dimmer = worst_error(&tracker, |p| p + shift, image(|q| 0.6 * texture(q - shift) + 30.0));
+        assert!(dimmer < bound, "{dimmer} px");
+    }
 }
 
 #[test]
