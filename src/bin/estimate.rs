@@ -52,9 +52,10 @@ struct Args {
     flow: bool,
     /// With --flow: each feature point moves as the weighted mean of the points followed
     /// within this radius of it on the model's face (cm), the paper's §5 masks; 0 takes its
-    /// own point. On the rendered real expressions (`out_of_model`) 0.5–2.5 cm left the
-    /// regenerated face as it was (2.33 px) with all 468 neutral points given; with the 42
-    /// feature points alone 0.5 cm left it (3.35 px) and 1–2.5 cm made it 0.03–0.14 px worse.
+    /// own point. On the rendered real expressions (`out_of_model`, the flow's windows then
+    /// weighting every pixel alike) 0.5–2.5 cm left the regenerated face as it was (2.33 px)
+    /// with all 468 neutral points given; with the 42 feature points alone 0.5 cm left it
+    /// (3.35 px) and 1–2.5 cm made it 0.03–0.14 px worse.
     #[arg(long, value_name = "CM", default_value_t = 0.0, requires = "flow")]
     flow_mask_cm: f32,
     /// OpenFace 2.0 CSV instead of images.
