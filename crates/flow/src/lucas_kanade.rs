@@ -68,7 +68,7 @@ pub struct LucasKanade {
     /// The window's pixels are weighted by a Gaussian of this share of its radius about the
     /// point (0: every pixel alike), so the skin's motion at the point counts more than at the
     /// window's edge, where an expression deforms it away from a shift. Measured as above,
-    /// with r = 6 at the finest level: shares 0, 0.35, 0.5, 0.6 gave points kept 0.68, 0.59,
+    /// with r = 6 at the finest level and four levels back in the check: shares 0, 0.35, 0.5, 0.6 gave points kept 0.68, 0.59,
     /// 0.63, 0.64 px from the truth, 12.7, 16.2, 12.0, 11.3 % left out, the regenerated face
     /// 2.33, 2.28, 2.22, 2.23 px; on the point-frames that DIS medium also kept, 0.654, 0.561,
     /// 0.601, 0.615 px against its 0.635, 0.599, 0.634, 0.637. With r = 8, 0.4 and 0.5 gave
@@ -83,6 +83,14 @@ pub struct LucasKanade {
     /// The smaller eigenvalue of a window's structure tensor over its pixel count, below
     /// which the point is [`TrackStatus::Flat`] (grey levels² per px²).
     pub min_eigenvalue: f32,
+    /// Pyramid levels of the forward–backward check's track back (at most `levels`): it
+    /// starts where the point came from, so it needs the coarse levels only to find a point
+    /// that went wrong far from there. Measured as for `window_sigma_share` (with it): 4, 2, 1
+    /// levels left 12.0, 11.7, 9.7 % out, the points kept 0.631, 0.646, 0.745 px from the
+    /// truth (0.601, 0.613, 0.665 on the point-frames DIS medium also kept, against its 0.634,
+    /// 0.636, 0.654), the regenerated face 2.22, 2.21, 2.16 px; 2 levels instead of 4 made a
+    /// frame of a sequence about 1.4 times faster (`flow_time`, eight alternating rounds).
+    pub backward_levels: usize,
     /// The largest round-trip error [`LucasKanade::track_checked`] accepts (px). Measured on
     /// textured faces making expressions their model did not make (`out_of_model`'s
     /// markerless block, with a 15 px window at every level and no correlation check): 0.5 px
@@ -101,6 +109,7 @@ impl Default for LucasKanade {
             window_radius_px: 7,
             finest_window_radius_px: 6,
             window_sigma_share: 0.5,
+            backward_levels: 2,
             levels: 4,
             max_iterations: 20,
             epsilon_px: 0.01,
@@ -206,7 +215,7 @@ impl LucasKanade {
             .par_iter()
             .enumerate()
             .map(|(i, &p)| {
-                let windows = self.windows(from, p);
+                let windows = self.windows(from, p, self.levels);
                 self.track_point(&windows, to, p, guesses.and_then(|g| g.get(i).copied()))
             })
             .collect()
@@ -223,7 +232,7 @@ impl LucasKanade {
     /// `points` of `from` made ready to be tracked from it, over the threads (see
     /// [`Prepared`]).
     pub fn prepare(&self, from: &Pyramid, points: Vec<Vec2>) -> Prepared {
-        let windows = points.par_iter().map(|&p| self.windows(from, p)).collect();
+        let windows = points.par_iter().map(|&p| self.windows(from, p, self.levels)).collect();
         Prepared { points_px: points, windows }
     }
 
@@ -245,11 +254,12 @@ impl LucasKanade {
         self.check(forward, from, to, &prepared.points_px)
     }
 
-    /// Tracks each tracked point of `forward` back from `to` into `from`, flagging a round
-    /// trip that misses its start in `points`.
+    /// Tracks each tracked point of `forward` back from `to` into `from` (through
+    /// [`LucasKanade::backward_levels`] levels, from its start), flagging a round trip that
+    /// misses its start in `points`.
     fn check(&self, mut forward: Vec<Track>, from: &Pyramid, to: &Pyramid, points: &[Vec2]) -> Vec<Track> {
         forward.par_iter_mut().zip(points).filter(|(track, _)| track.is_tracked()).for_each(|(track, &start)| {
-            let windows = self.windows(to, track.position_px);
+            let windows = self.windows(to, track.position_px, self.backward_levels);
             let back = self.track_point(&windows, from, track.position_px, Some(start));
             let miss = if back.is_tracked() { back.position_px.distance(start) } else { f32::INFINITY };
             track.round_trip_px = Some(miss);
@@ -265,9 +275,9 @@ impl LucasKanade {
         self.levels.max(1).min(pyramid.len())
     }
 
-    /// `start`'s windows in `from`, per level from the finest (see [`Prepared`]), or why it
-    /// cannot be tracked.
-    fn windows(&self, from: &Pyramid, start: Vec2) -> Result<Vec<Option<Template>>, TrackStatus> {
+    /// `start`'s windows in `from`, per level from the finest, at most `levels` of them (see
+    /// [`Prepared`]), or why it cannot be tracked.
+    fn windows(&self, from: &Pyramid, start: Vec2, levels: usize) -> Result<Vec<Option<Template>>, TrackStatus> {
         if !start.is_finite() || !from.level(0).contains(start, 0.0) {
             return Err(TrackStatus::OutOfImage);
         }
@@ -276,7 +286,7 @@ impl LucasKanade {
             return Err(TrackStatus::Flat);
         }
         let mut windows = vec![Some(finest)];
-        for level in 1..self.levels_in(from) {
+        for level in 1..self.levels_in(from).min(levels.max(1)) {
             let at = start / (1u32 << level) as f32;
             // A coarse level at which the window does not fit in the image is skipped: there
             // the clamped edge would take the window's place.
