@@ -436,6 +436,33 @@ impl Solver {
         }
     }
 
+    /// Settles each simulation of a batch on the calling threads by `settle`, given its index,
+    /// the batch's uniforms (at `relaxation`) and its buffers, which returns its report and the
+    /// displacement half it ended in: per simulation that report or why it failed, a settled
+    /// simulation's state written into `states`. The candidate methods' one driver.
+    fn settle_each(
+        &self,
+        states: &mut [TissueState],
+        drives: &[Drive],
+        relaxation: f32,
+        settle: impl Fn(usize, &SettleUniforms, &mut SimulationBuffers) -> Result<(SettleReport, usize), SolveError> + Sync,
+    ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
+        let tissue = &*self.tissue;
+        check_batch(tissue, states, drives)?;
+        let uniforms = self.uniforms(states.len(), Mode::Settle, relaxation);
+        Ok(states
+            .par_iter_mut()
+            .zip(drives.par_iter())
+            .enumerate()
+            .map(|(b, (state, drive))| {
+                let mut buffers = initial_buffers(tissue, state, drive);
+                let (report, half) = settle(b, &uniforms, &mut buffers)?;
+                store_state(tissue, state, &buffers.displacements_cm[half], &buffers.steps_cm);
+                Ok(report)
+            })
+            .collect())
+    }
+
     /// Settles by the quasi-Newton method: per simulation its report or why it failed, the
     /// settled states in `states`.
     fn settle_quasi_newton(
@@ -447,52 +474,46 @@ impl Solver {
     ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
         let tissue = &*self.tissue;
         let params = &tissue.params;
-        check_batch(tissue, states, drives)?;
-        let uniforms = self.uniforms(states.len(), Mode::Settle, params.relaxation);
-        let max_evaluations = cpu::quasi_newton::MAX_EVALUATIONS;
-        Ok(states
-            .par_iter_mut()
-            .zip(drives.par_iter())
-            .enumerate()
-            .map(|(b, (state, drive))| {
-                let mut buffers = initial_buffers(tissue, state, drive);
-                let SimulationBuffers { displacements_cm: [displacements, _], loads, sums, .. } = &mut buffers;
-                let outcome = cpu::quasi_newton::settle(
-                    tissue,
-                    lanes,
-                    rest,
-                    &uniforms,
-                    loads,
-                    displacements,
-                    sums,
-                    params.force_tolerance_n,
-                    max_evaluations,
-                );
-                let steps = outcome.evaluations;
-                match outcome.failure {
-                    Some(cpu::quasi_newton::Failure::Unstable(reason)) => {
-                        return Err(SolveError::Unstable { simulation: b, steps, reason });
-                    }
-                    Some(cpu::quasi_newton::Failure::OutOfEvaluations) => {
-                        return Err(SolveError::NotConverged {
-                            simulation: b,
-                            steps,
-                            residual_n: *outcome.residual_history_n.last().expect("the start is recorded"),
-                            tolerance_n: params.force_tolerance_n,
-                        });
-                    }
-                    None => {}
+        self.settle_each(states, drives, params.relaxation, |b, uniforms, buffers| {
+            let SimulationBuffers { displacements_cm: [displacements, _], steps_cm, loads, sums } = buffers;
+            let outcome = cpu::quasi_newton::settle(
+                tissue,
+                lanes,
+                rest,
+                uniforms,
+                loads,
+                displacements,
+                sums,
+                params.force_tolerance_n,
+                cpu::quasi_newton::MAX_EVALUATIONS,
+            );
+            let steps = outcome.evaluations;
+            let max_residual_n = *outcome.residual_history_n.last().expect("the start is recorded");
+            match outcome.failure {
+                Some(cpu::quasi_newton::Failure::Unstable(reason)) => {
+                    return Err(SolveError::Unstable { simulation: b, steps, reason });
                 }
-                store_state(tissue, state, displacements, &vec![[0.0; 4]; tissue.node_count()]);
-                Ok(SettleReport {
-                    steps,
-                    max_residual_n: *outcome.residual_history_n.last().expect("the start is recorded"),
-                    energy_history_n_cm: outcome.energy_history_n_cm,
-                    residual_history_n: outcome.residual_history_n,
-                    relaxation: params.relaxation,
-                })
-            })
-            .collect())
+                Some(cpu::quasi_newton::Failure::OutOfEvaluations) => {
+                    return Err(SolveError::NotConverged {
+                        simulation: b,
+                        steps,
+                        residual_n: max_residual_n,
+                        tolerance_n: params.force_tolerance_n,
+                    });
+                }
+                None => {}
+            }
+            // A quasi-Newton settle carries no momentum.
+            steps_cm.iter_mut().for_each(|u| *u = [0.0; 4]);
+            let report = SettleReport {
+                steps,
+                max_residual_n,
+                energy_history_n_cm: outcome.energy_history_n_cm,
+                residual_history_n: outcome.residual_history_n,
+                relaxation: params.relaxation,
+            };
+            Ok((report, 0))
+        })
     }
 
     /// Settles by the two-level method: per simulation its report or why it failed, the settled
@@ -506,71 +527,61 @@ impl Solver {
     ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
         let tissue = &*self.tissue;
         let params = &tissue.params;
-        check_batch(tissue, states, drives)?;
         // The best of the smoothers measured (momentum 0.5 or 0.85, relaxation 1 or 1.4, 5, 10
         // or 25 steps, the momentum kept or dropped after a correction): the Jacobi settle's own.
         let relaxation = params.relaxation;
         let smoothing = params.check_interval_steps;
-        let uniforms = self.uniforms(states.len(), Mode::Settle, relaxation);
-        Ok(states
-            .par_iter_mut()
-            .zip(drives.par_iter())
-            .enumerate()
-            .map(|(b, (state, drive))| {
-                let mut buffers = initial_buffers(tissue, state, drive);
-                let mut control = Control::default();
-                let (mut steps, mut residuals, mut energies) = (0u32, Vec::new(), Vec::new());
-                let mut forces = Vec::new();
-                loop {
-                    let report = cpu::settle::settle(tissue, lanes, &uniforms, &mut buffers, &mut control);
-                    if report.non_finite != 0 {
-                        return Err(SolveError::Unstable {
-                            simulation: b,
-                            steps,
-                            reason: "a position or force became NaN or infinite".into(),
-                        });
-                    }
-                    residuals.push(report.max_residual_n);
-                    energies.push(report.energy_n_cm);
-                    if report.max_residual_n <= params.force_tolerance_n {
-                        break;
-                    }
-                    if steps >= params.max_steps {
-                        return Err(SolveError::NotConverged {
-                            simulation: b,
-                            steps,
-                            residual_n: report.max_residual_n,
-                            tolerance_n: params.force_tolerance_n,
-                        });
-                    }
-                    let half = control.parity as usize;
-                    let SimulationBuffers { displacements_cm, loads, sums, .. } = &mut buffers;
-                    let evaluations = cpu::two_level::correct(
-                        tissue,
-                        lanes,
-                        coarse,
-                        &uniforms,
-                        loads,
-                        &mut displacements_cm[half],
-                        sums,
-                        &mut forces,
-                    );
-                    sums.reported_half = None;
-                    steps += evaluations;
-                    control.iterations = smoothing;
-                    steps += smoothing;
+        self.settle_each(states, drives, relaxation, |b, uniforms, buffers| {
+            let mut control = Control::default();
+            let (mut steps, mut residuals, mut energies) = (0u32, Vec::new(), Vec::new());
+            let mut forces = Vec::new();
+            loop {
+                let report = cpu::settle::settle(tissue, lanes, uniforms, buffers, &mut control);
+                if report.non_finite != 0 {
+                    return Err(SolveError::Unstable {
+                        simulation: b,
+                        steps,
+                        reason: "a position or force became NaN or infinite".into(),
+                    });
+                }
+                residuals.push(report.max_residual_n);
+                energies.push(report.energy_n_cm);
+                if report.max_residual_n <= params.force_tolerance_n {
+                    break;
+                }
+                if steps >= params.max_steps {
+                    return Err(SolveError::NotConverged {
+                        simulation: b,
+                        steps,
+                        residual_n: report.max_residual_n,
+                        tolerance_n: params.force_tolerance_n,
+                    });
                 }
                 let half = control.parity as usize;
-                store_state(tissue, state, &buffers.displacements_cm[half], &buffers.steps_cm);
-                Ok(SettleReport {
-                    steps,
-                    max_residual_n: *residuals.last().expect("the start is recorded"),
-                    energy_history_n_cm: energies,
-                    residual_history_n: residuals,
-                    relaxation,
-                })
-            })
-            .collect())
+                let SimulationBuffers { displacements_cm, loads, sums, .. } = &mut *buffers;
+                steps += cpu::two_level::correct(
+                    tissue,
+                    lanes,
+                    coarse,
+                    uniforms,
+                    loads,
+                    &mut displacements_cm[half],
+                    sums,
+                    &mut forces,
+                );
+                sums.reported_half = None;
+                control.iterations = smoothing;
+                steps += smoothing;
+            }
+            let report = SettleReport {
+                steps,
+                max_residual_n: *residuals.last().expect("the start is recorded"),
+                energy_history_n_cm: energies,
+                residual_history_n: residuals,
+                relaxation,
+            };
+            Ok((report, control.parity as usize))
+        })
     }
 
     /// Runs a batch; per simulation its report or why it failed. Failed simulations' states
