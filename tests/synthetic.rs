@@ -291,3 +291,59 @@ fn truth_csv_rows_follow_the_formats() {
     let rows = muscle_face::tracks::tracks_csv_rows(3, [(0, Some([1.5, 2.25])), (1, None), (2, Some([10.0, 20.0]))]);
     assert_eq!(rows, "3,0,1.5000,2.2500\n3,2,10.0000,20.0000\n", "a point behind the camera is a missing row");
 }
+
+#[test]
+fn flow_training_patterns_follow_the_models_faces_and_give_every_feature_point_a_motion() {
+    // Measured: 76 % of the vertices followed, 0.96 px from their projections (happiness), and
+    // 88 %, 0.52 px (open jaw); the flow loses 20 and 7 of the 42 feature points, on the lip and
+    // eye contours whose windows see the openings change, and those move with their followed
+    // neighbours, a few of them with the other lip's (12–16 px off).
+    let face = muscle_face::default_face().unwrap();
+    let features = muscle_face::default_feature_points(&face).unwrap();
+    let camera = muscle_face::default_camera().unwrap();
+    let presets = muscle_face::default_presets(&face).unwrap();
+    let mut jaw = MuscleVector::neutral(&face.layout);
+    jaw.jaw = 0.6;
+    let happiness = presets.get("happiness").unwrap().muscles.clone();
+    let actions: Vec<muscle_face::patterns::Action> = [("happiness", happiness), ("open jaw", jaw)]
+        .into_iter()
+        .map(|(name, muscles)| muscle_face::patterns::Action { name: name.into(), strength: 1.0, muscles })
+        .collect();
+    let mut solver = tissue::Solver::new(face.tissue.clone(), gpu::Backend::Cpu);
+    let surfaces = muscle_face::patterns::simulate_surfaces(&face, &mut solver, &actions).unwrap();
+    let vertices: Vec<u32> = features.points.iter().map(|p| p.vertex).collect();
+    let mut renderer = render::Renderer::new(gpu::Backend::Cpu);
+    let inputs = muscle_face::patterns::FlowInputs::default();
+    let followed =
+        muscle_face::patterns::followed_by_flow(&face, &camera, &mut renderer, &surfaces, &vertices, inputs).unwrap();
+    let rest_px = muscle_face::fitting::rest_face_px(&face, &camera);
+    for ((action, surface), points) in actions.iter().zip(&surfaces).zip(&followed) {
+        let exact = |v: usize| glam::Vec2::from(camera.project(surface[v]).unwrap());
+        let others: Vec<f32> = (0..surface.len())
+            .filter(|v| !vertices.contains(&(*v as u32)))
+            .filter_map(|v| Some(points[v]?.distance(exact(v))))
+            .collect();
+        let share = others.len() as f32 / (surface.len() - vertices.len()) as f32;
+        let error = others.iter().sum::<f32>() / others.len() as f32;
+        let motion = vertices.iter().map(|&v| exact(v as usize).distance(rest_px[v as usize].unwrap())).sum::<f32>()
+            / vertices.len() as f32;
+        println!(
+            "{}: {:.0} % of the vertices followed, {error:.2} px from their projections; the feature points moved {motion:.2} px",
+            action.name,
+            100.0 * share
+        );
+        assert!(motion > 2.5, "{}: the face hardly moved ({motion} px)", action.name);
+        assert!(share > 0.7 && error < 0.3 * motion, "{}: {share} followed, {error} px off", action.name);
+        let mut feature_errors: Vec<f32> = vertices
+            .iter()
+            .map(|&v| {
+                let seen =
+                    points[v as usize].unwrap_or_else(|| panic!("{}: feature point {v} has no motion", action.name));
+                seen.distance(exact(v as usize))
+            })
+            .collect();
+        feature_errors.sort_by(f32::total_cmp);
+        let median = feature_errors[feature_errors.len() / 2];
+        assert!(median < 1.5, "{}: the feature points' median error {median} px", action.name);
+    }
+}

@@ -38,6 +38,14 @@ struct Args {
     /// Replace the --write-textured folder even when it was not written by this tool.
     #[arg(long, requires = "write_textured")]
     force: bool,
+    /// Take the region networks' estimate as it is, as the paper does (`estimate
+    /// --network-only`), instead of refining it against the measured points.
+    #[arg(long)]
+    network_only: bool,
+    /// The frames without markers: each feature point moves as the mean motion of the points
+    /// followed within this radius (cm; `estimate --flow-mask-cm`).
+    #[arg(long, value_name = "CM", default_value_t = 0.0)]
+    flow_mask_cm: f32,
 }
 
 /// Writes every expression's textured frames and truth into `out` (see the module
@@ -126,6 +134,10 @@ fn main() -> Result<()> {
     }
     let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("notice: {notice}"))?;
     let feature_vertices: Vec<u32> = model.features.points.iter().map(|p| p.vertex).collect();
+    let defaults = EstimateParams {
+        refinement: if args.network_only { None } else { EstimateParams::default().refinement },
+        ..EstimateParams::default()
+    };
     println!(
         "py-feat's AU-to-mesh faces, {} frames a ramp, the model's camera; the neutral face is {:.2} cm from the model's on average",
         muscle_face::out_of_model::RAMP_FRAMES,
@@ -141,7 +153,7 @@ fn main() -> Result<()> {
     let focal_params = EstimateParams {
         focal_px: Some(model.camera.intrinsics.focal_px[0]),
         principal_px: Some(model.camera.intrinsics.principal_px),
-        ..EstimateParams::default()
+        ..defaults.clone()
     };
     let blocks = [
         Given::AllPoints,
@@ -168,7 +180,7 @@ fn main() -> Result<()> {
         let params = if matches!(given, Given::AllPointsFocal | Given::AllPointsTurningFocal) {
             focal_params.clone()
         } else {
-            EstimateParams::default()
+            defaults.clone()
         };
         let (mut totals, mut neutral_total, mut motion_total) = ([0.0f32; 3], 0.0f32, 0.0f32);
         for expression in EXPRESSIONS {
@@ -244,9 +256,8 @@ fn main() -> Result<()> {
         )?;
         let frames = images.into_iter().enumerate().collect();
         let input = Input::Images { name: format!("{} (marker frames)", expression.name), frames };
-        let outcome =
-            Estimation::open(model.clone(), input, &ReadOptions::default(), &EstimateParams::default(), backend)
-                .and_then(|estimation| estimation.collect(&mut Silent));
+        let outcome = Estimation::open(model.clone(), input, &ReadOptions::default(), &defaults, backend)
+            .and_then(|estimation| estimation.collect(&mut Silent));
         match outcome {
             Err(error) => {
                 let message = format!("{error:#}").replace('|', "/");
@@ -283,10 +294,14 @@ fn main() -> Result<()> {
         for (expression, images) in EXPRESSIONS.iter().zip(&textured) {
             let truth = test.ramp(expression)?;
             let neutral = muscle_face::out_of_model::as_points(&truth[..1], given).remove(0).points_px;
-            let read = ReadOptions { flow_neutral_points: Some(neutral), ..ReadOptions::default() };
+            let read = ReadOptions {
+                flow_neutral_points: Some(neutral),
+                flow_mask_radius_cm: args.flow_mask_cm,
+                ..ReadOptions::default()
+            };
             let frames = images.iter().cloned().enumerate().collect();
             let input = Input::Images { name: format!("{} (textured frames)", expression.name), frames };
-            let estimation = Estimation::open(model.clone(), input, &read, &EstimateParams::default(), backend)?;
+            let estimation = Estimation::open(model.clone(), input, &read, &defaults, backend)?;
             let Estimated { frames, .. } = estimation.collect(&mut Silent)?;
             // Scored on the points given at the neutral frame.
             let given_truth: Vec<Vec<Option<Vec2>>> =

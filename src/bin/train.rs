@@ -2,7 +2,7 @@
 //! writes them to `assets/networks/`, and prints the closed test of §4-1 beside the paper's
 //! Table 1, and the same test on random muscle vectors that were not trained on.
 //!
-//! `cargo run --release --bin train [-- --patterns paper|rich] [--seed N]`
+//! `cargo run --release --bin train [-- --patterns paper|rich] [--inputs projected|flow] [--seed N]`
 
 use anyhow::{Context, Result};
 use clap::Parser;
@@ -25,6 +25,16 @@ enum PatternSet {
     Rich,
 }
 
+/// What the networks learn to read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum PatternInputs {
+    /// The feature points' exact projections (markers, landmark tracks).
+    Projected,
+    /// The feature points as optical flow follows them on the faces rendered with a skin
+    /// texture (paper §5; `patterns::followed_by_flow`).
+    Flow,
+}
+
 #[derive(Parser, Debug)]
 #[command(about = "Simulate training patterns, train the region networks, print the closed and open tests")]
 struct Args {
@@ -35,6 +45,15 @@ struct Args {
     /// shared by the three regions.
     #[arg(long, default_value_t = 900)]
     mixtures: usize,
+    /// What the networks' inputs are made of. The closed and open tests below read the exact
+    /// projections either way.
+    #[arg(long, value_enum, default_value_t = PatternInputs::Projected)]
+    inputs: PatternInputs,
+    /// With `--inputs flow`: each feature point moves as the weighted mean motion of the
+    /// points followed within this radius of it (cm), the paper's §5 masks (`estimate
+    /// --flow-mask-cm`); 0 takes its own point.
+    #[arg(long, value_name = "CM", default_value_t = 0.0, requires = "inputs")]
+    flow_mask_cm: f32,
     /// Seed of the network initialisation, the shuffles and the mixtures. The shipped
     /// networks are the default's (seed 1 left the closed test's surprise at 0.041 px, above
     /// the paper's 0.04).
@@ -168,10 +187,28 @@ fn main() -> Result<()> {
     let all: Vec<Action> =
         per_region.iter().flat_map(|(_, a)| a.iter().cloned()).chain(mixtures.iter().cloned()).collect();
     let simulate_started = Instant::now();
-    let projected = patterns::simulate(&face, &mut solver, &camera, &all)?;
+    let surfaces_cm = patterns::simulate_surfaces(&face, &mut solver, &all)?;
     let response = face::LinearResponse::measure(&face, &mut solver)?;
     let simulate_s = simulate_started.elapsed().as_secs_f64();
     let feature_vertices: Vec<u32> = features.points.iter().map(|p| p.vertex).collect();
+    let flow_started = Instant::now();
+    let projected = match args.inputs {
+        PatternInputs::Projected => surfaces_cm
+            .iter()
+            .map(|surface| surface.iter().map(|&p| camera.project(p).map(Vec2::from)).collect())
+            .collect(),
+        PatternInputs::Flow => {
+            anyhow::ensure!(
+                args.flow_mask_cm >= 0.0 && args.flow_mask_cm.is_finite(),
+                "--flow-mask-cm {} must be 0 or more",
+                args.flow_mask_cm
+            );
+            let inputs = patterns::FlowInputs { mask_radius_cm: args.flow_mask_cm, ..Default::default() };
+            let mut renderer = render::Renderer::new(backend);
+            patterns::followed_by_flow(&face, &camera, &mut renderer, &surfaces_cm, &feature_vertices, inputs)?
+        }
+    };
+    let flow_s = flow_started.elapsed().as_secs_f64();
     let jacobian_px =
         muscle_face::refine::jacobian_px(&face, &response, &camera, glam::Mat2::IDENTITY, &feature_vertices);
     let mixtures_px = &projected[all.len() - mixtures.len()..];
@@ -257,6 +294,18 @@ fn main() -> Result<()> {
         all.len()
     );
     println!("solver: {}", solver.backend_name());
+    if args.inputs == PatternInputs::Flow {
+        let feature_points_followed = projected
+            .iter()
+            .flat_map(|points: &Vec<Option<Vec2>>| feature_vertices.iter().map(move |&v| points[v as usize]))
+            .zip(surfaces_cm.iter().flat_map(|s| feature_vertices.iter().map(move |&v| camera.project(s[v as usize]))))
+            .filter_map(|(followed, exact)| Some(followed?.distance(Vec2::from(exact?))))
+            .collect::<Vec<f32>>();
+        println!(
+            "inputs followed by flow in {flow_s:.1} s: feature points {:.3} px from their projections on average",
+            feature_points_followed.iter().sum::<f32>() / feature_points_followed.len().max(1) as f32
+        );
+    }
     for (network, report) in estimator.networks.iter().zip(&reports) {
         let sizes: Vec<String> = std::iter::once(network.network.input_count())
             .chain(network.network.layers().iter().map(|l| l.outputs()))

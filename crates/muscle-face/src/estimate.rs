@@ -319,7 +319,7 @@ pub struct Sequence {
 
 /// Per feature vertex, the other vertices within `radius_cm` on the rest face, nearest first,
 /// with their distances (cm).
-fn feature_neighbours(face: &Face, needed: &[u32], radius_cm: f32) -> BTreeMap<u32, Vec<(u32, f32)>> {
+pub(crate) fn feature_neighbours(face: &Face, needed: &[u32], radius_cm: f32) -> BTreeMap<u32, Vec<(u32, f32)>> {
     let rest = &face.tissue.surface.positions_cm;
     needed
         .iter()
@@ -339,7 +339,7 @@ fn feature_neighbours(face: &Face, needed: &[u32], radius_cm: f32) -> BTreeMap<u
 
 /// The mean of `near`'s motions (px), each weighed by the inverse square of its distance
 /// (cm); `None` when there are none.
-fn inverse_square_mean(near: impl Iterator<Item = (Vec2, f32)>) -> Option<Vec2> {
+pub(crate) fn inverse_square_mean(near: impl Iterator<Item = (Vec2, f32)>) -> Option<Vec2> {
     let (mut sum, mut weight) = (Vec2::ZERO, 0.0);
     for (moved_px, d_cm) in near {
         let w = 1.0 / (d_cm * d_cm).max(1e-4);

@@ -231,11 +231,17 @@ pub fn marker_frames(
 
 /// A skin-like texture of `width × height` px: a skin tone with blotches and pores at
 /// several scales (value noise of periods 3–48 px), the detail a face's skin gives optical
-/// flow to follow.
+/// flow to follow. The test's texture: [`skin_texture_seeded`] with seed 0.
 pub fn skin_texture(width: u32, height: u32) -> image::RgbaImage {
+    skin_texture_seeded(width, height, 0)
+}
+
+/// [`skin_texture`]'s kind of skin with other blotches and pores for each `seed`.
+pub fn skin_texture_seeded(width: u32, height: u32, seed: u64) -> image::RgbaImage {
     let lattice = |x: i64, y: i64, octave: i64| {
         let mut h = (x as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ (y as u64).wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
         h ^= (octave as u64).wrapping_mul(0x1656_67b1_9e37_79f9);
+        h ^= seed.wrapping_mul(0x27d4_eb2f_1656_67c5);
         h ^= h >> 29;
         h = h.wrapping_mul(0xbf58_476d_1ce4_e5b9);
         h ^= h >> 32;
@@ -299,12 +305,16 @@ fn render_ramp(
             let mut scene = render::Scene::new(&face_cm, triangles);
             scene.markers = markers;
             scene.texture = texture;
-            let rendered = renderer.render(&test.camera, &scene)?;
-            let rgb: Vec<u8> = rendered.rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
-            image::RgbImage::from_raw(rendered.width, rendered.height, rgb)
-                .ok_or_else(|| anyhow::anyhow!("a rendered frame is not width × height pixels"))
+            rgb_image(&renderer.render(&test.camera, &scene)?)
         })
         .collect()
+}
+
+/// A rendered frame as the RGB image a camera would have given.
+pub fn rgb_image(rendered: &render::RenderedImage) -> Result<image::RgbImage> {
+    let rgb: Vec<u8> = rendered.rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+    image::RgbImage::from_raw(rendered.width, rendered.height, rgb)
+        .ok_or_else(|| anyhow::anyhow!("a rendered frame is not width × height pixels"))
 }
 
 /// A ramp's faces in the image (from [`OutOfModel::ramp`]) as the estimator's input, frame

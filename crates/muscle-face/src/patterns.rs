@@ -83,6 +83,17 @@ pub fn random_vectors(face: &Face, presets: &Presets, count: usize, seed: u64) -
         .collect()
 }
 
+/// Settles every action from rest in one batch: per action, every skin vertex (cm).
+pub fn simulate_surfaces(
+    face: &Face,
+    solver: &mut Solver,
+    actions: &[Action],
+) -> Result<Vec<Vec<[f32; 3]>>, SolveError> {
+    let vectors: Vec<MuscleVector> = actions.iter().map(|a| a.muscles.clone()).collect();
+    let states = face.settle_from_rest(solver, &vectors)?;
+    Ok(states.iter().map(|state| state.surface_cm(&face.tissue).to_vec()).collect())
+}
+
 /// Settles every action from rest in one batch and projects its skin through the camera: per
 /// action, every vertex's image position (px); vertices behind the camera are `None`.
 pub fn simulate(
@@ -91,12 +102,101 @@ pub fn simulate(
     camera: &Camera,
     actions: &[Action],
 ) -> Result<Vec<Vec<Option<Vec2>>>, SolveError> {
-    let vectors: Vec<MuscleVector> = actions.iter().map(|a| a.muscles.clone()).collect();
-    let states = face.settle_from_rest(solver, &vectors)?;
-    Ok(states
+    Ok(simulate_surfaces(face, solver, actions)?.iter().map(|surface| project(camera, surface)).collect())
+}
+
+fn project(camera: &Camera, surface_cm: &[[f32; 3]]) -> Vec<Option<Vec2>> {
+    surface_cm.iter().map(|&p| camera.project(p).map(Vec2::from)).collect()
+}
+
+/// The seed of the skin texture that flow patterns are rendered with
+/// ([`crate::out_of_model::skin_texture_seeded`]): not the out-of-model test's (0), so that
+/// networks trained on flow are not tested on the texture they learnt.
+pub const FLOW_TEXTURE_SEED: u64 = 7;
+
+/// How [`followed_by_flow`] makes a feature point's motion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlowInputs {
+    /// A feature point the flow left out moves as the inverse-square-distance mean of its
+    /// nearest `interpolation_neighbours` followed vertices within this distance on the rest
+    /// face (cm), as estimation moves a feature point a frame does not measure
+    /// ([`crate::estimate::EstimateParams::interpolation_radius_cm`]).
+    pub interpolation_radius_cm: f32,
+    /// See `interpolation_radius_cm`.
+    pub interpolation_neighbours: usize,
+    /// Above 0: each feature point moves as its §5 mask's weighted mean motion
+    /// ([`crate::frames::FlowMasks`] of this radius, cm), as with `estimate --flow-mask-cm`.
+    pub mask_radius_cm: f32,
+}
+
+impl Default for FlowInputs {
+    /// Estimation's interpolation, no masks.
+    fn default() -> Self {
+        let estimation = crate::estimate::EstimateParams::default();
+        Self {
+            interpolation_radius_cm: estimation.interpolation_radius_cm,
+            interpolation_neighbours: estimation.interpolation_neighbours,
+            mask_radius_cm: 0.0,
+        }
+    }
+}
+
+/// The settled faces `surfaces_cm` as optical flow sees them (paper §5): the rest face and
+/// each face rendered with a skin texture stuck to the skin at rest ([`FLOW_TEXTURE_SEED`]),
+/// and the rest face's projected vertices followed from the rest frame into each face's frame
+/// by [`crate::frames::FlowTracking`], as `estimate --flow` follows a neutral frame's points.
+/// Per face, every vertex's followed position (px); a vertex the flow left out is `None`,
+/// except a feature point (`feature_vertices`), which moves with its followed neighbours (see
+/// [`FlowInputs`]; `None` with none in reach).
+pub fn followed_by_flow(
+    face: &Face,
+    camera: &Camera,
+    renderer: &mut render::Renderer,
+    surfaces_cm: &[Vec<[f32; 3]>],
+    feature_vertices: &[u32],
+    inputs: FlowInputs,
+) -> anyhow::Result<Vec<Vec<Option<Vec2>>>> {
+    let rest_cm = &face.tissue.surface.positions_cm;
+    let rest_px = project(camera, rest_cm);
+    let texcoords_px: Vec<[f32; 2]> = rest_px.iter().map(|p| p.map_or([0.0, 0.0], |p| p.to_array())).collect();
+    let texture = crate::out_of_model::skin_texture_seeded(camera.width_px(), camera.height_px(), FLOW_TEXTURE_SEED);
+    let view = render::RgbaView { width: texture.width(), height: texture.height(), rgba: texture.as_raw() };
+    let triangles = &face.tissue.surface.triangles;
+    let mut frame = |surface_cm: &[[f32; 3]]| -> anyhow::Result<crate::frames::WorkingFrame> {
+        let mut scene = render::Scene::new(surface_cm, triangles);
+        scene.texture = Some(render::SceneTexture { image: view, texcoords_px: &texcoords_px });
+        let image = crate::out_of_model::rgb_image(&renderer.render(camera, &scene)?)?;
+        Ok(crate::frames::WorkingFrame::new(image))
+    };
+    let neutral_points: std::collections::BTreeMap<u32, [f32; 2]> =
+        (0u32..).zip(&rest_px).filter_map(|(v, p)| Some((v, p.as_ref()?.to_array()))).collect();
+    let rest_frame = frame(rest_cm)?;
+    let near = crate::estimate::feature_neighbours(face, feature_vertices, inputs.interpolation_radius_cm);
+    let masks = (inputs.mask_radius_cm > 0.0)
+        .then(|| crate::frames::FlowMasks::new(rest_cm, feature_vertices, inputs.mask_radius_cm));
+    surfaces_cm
         .iter()
-        .map(|state| state.surface_cm(&face.tissue).iter().map(|&p| camera.project(p).map(Vec2::from)).collect())
-        .collect())
+        .map(|surface_cm| {
+            // A tracker of its own per face: each is followed from rest, as a pattern is settled.
+            let mut tracking = crate::frames::FlowTracking::new(&neutral_points);
+            if let Some(masks) = &masks {
+                tracking = tracking.with_masks(masks.clone());
+            }
+            tracking.track(&rest_frame)?;
+            let followed = tracking.track(&frame(surface_cm)?)?;
+            let moved = |v: u32| Some(Vec2::from(*followed.get(&v)?) - rest_px[v as usize]?);
+            let mut points: Vec<Option<Vec2>> =
+                (0u32..rest_px.len() as u32).map(|v| followed.get(&v).map(|&p| Vec2::from(p))).collect();
+            for (&f, around) in &near {
+                if points[f as usize].is_none() {
+                    let motions = around.iter().filter_map(|&(u, d_cm)| Some((moved(u)?, d_cm)));
+                    let mean = crate::estimate::inverse_square_mean(motions.take(inputs.interpolation_neighbours));
+                    points[f as usize] = mean.zip(rest_px[f as usize]).map(|(m, p)| p + m);
+                }
+            }
+            Ok(points)
+        })
+        .collect()
 }
 
 /// One region's training patterns from simulated actions.
