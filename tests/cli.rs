@@ -656,3 +656,82 @@ fn a_video_is_read_through_ffmpeg_as_its_frames_are_and_without_ffmpeg_says_how_
     assert!(stderr.contains("apt-get install ffmpeg") && stderr.contains("frames/%05d.png"), "{stderr}");
     assert!(!dir.join("none").exists());
 }
+
+/// The landmark fixture's four real frames copied into `dir` as frame_0.png…, with `blank`
+/// frames (no face) put in at those positions.
+fn landmark_frames(dir: &std::path::Path, blank: &[usize]) -> usize {
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("crates/landmarks/tests/fixtures/single_face");
+    let mut real = (0..4).map(|k| image::open(fixture.join(format!("frame_{k:04}.png"))).unwrap().to_rgb8());
+    let count = 4 + blank.len();
+    for k in 0..count {
+        let image = if blank.contains(&k) {
+            image::RgbImage::from_pixel(300, 300, image::Rgb([200, 160, 140]))
+        } else {
+            real.next().unwrap()
+        };
+        image.save(dir.join(format!("frame_{k}.png"))).unwrap();
+    }
+    count
+}
+
+/// A tracks CSV's points by frame and landmark.
+fn read_tracks(path: &std::path::Path) -> std::collections::BTreeMap<(usize, usize), (f32, f32)> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(text.starts_with("frame,index,x,y\n"), "{}", path.display());
+    text.lines()
+        .skip(1)
+        .map(|line| {
+            let v: Vec<&str> = line.split(',').collect();
+            ((v[0].parse().unwrap(), v[1].parse().unwrap()), (v[2].parse().unwrap(), v[3].parse().unwrap()))
+        })
+        .collect()
+}
+
+#[test]
+fn landmarks_only_writes_mediapipes_landmarks_of_frames_without_markers() {
+    // Measured: 0.02–0.13 px from MediaPipe's video mode on these frames.
+    let dir = scratch("landmarks-only");
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    landmark_frames(&frames, &[]);
+    let out = dir.join("out");
+    let args = [frames.to_str().unwrap(), "--landmarks-only", "--no-landmark-filter", "--out", out.to_str().unwrap()];
+    let (ok, stderr) = estimate(&args);
+    assert!(ok, "{stderr}");
+    let ours = read_tracks(&out.join("landmarks.csv"));
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("crates/landmarks/tests/fixtures/single_face");
+    let theirs = read_tracks(&fixture.join("tracked.csv"));
+    assert_eq!(ours.len(), 4 * 468, "every frame's 468 landmarks");
+    let mean = ours
+        .iter()
+        .map(|(key, (x, y))| {
+            let (u, v) = theirs[key];
+            ((x - u).powi(2) + (y - v).powi(2)).sqrt()
+        })
+        .sum::<f32>()
+        / ours.len() as f32;
+    assert!(mean < 0.5, "{mean} px from MediaPipe's video mode");
+    assert!(!out.join("muscles.csv").exists(), "nothing estimated");
+}
+
+#[test]
+fn landmarks_estimate_frames_without_markers_and_report_a_frame_without_a_face() {
+    let dir = scratch("landmarks");
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let count = landmark_frames(&frames, &[2]);
+    let out = dir.join("out");
+    let (ok, stderr) =
+        estimate(&[frames.to_str().unwrap(), "--landmarks", "--no-frames", "--out", out.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    let report = report(&out);
+    let run = &report["missing_frames"][0];
+    assert_eq!((run["first"].as_u64(), run["last"].as_u64()), (Some(2), Some(2)), "{report}");
+    assert!(run["reason"].as_str().unwrap().contains("no face"), "{run}");
+    let landmarks = read_tracks(&out.join("landmarks.csv"));
+    assert_eq!(landmarks.len(), (count - 1) * 468);
+    assert!(!landmarks.keys().any(|&(frame, _)| frame == 2), "the blank frame has no landmarks");
+    assert_eq!(std::fs::read(out.join("landmarks.csv")).unwrap(), std::fs::read(out.join("tracked.csv")).unwrap());
+    let muscles = std::fs::read_to_string(out.join("muscles.csv")).unwrap();
+    assert_eq!(muscles.lines().count(), 1 + count - 1, "a row for each frame with a face");
+}

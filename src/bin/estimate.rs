@@ -4,7 +4,8 @@
 //! * a folder (its PNG/JPEG files in natural name order), a glob of frames, or a video file
 //!   (MP4, MOV, …, decoded by ffmpeg) with coloured markers stuck on the feature points
 //!   (`cargo run --release --bin render -- --placement-chart` shows where), or without markers
-//!   with `--flow`;
+//!   with `--flow` (the neutral frame's points followed) or `--landmarks` (MediaPipe's face
+//!   landmarks found in every frame; `--landmarks-only` writes them and stops);
 //! * `--tracks FILE`: 2D tracks, CSV `frame,index,x,y` (px, origin top-left, y down; index =
 //!   mesh vertex = MediaPipe landmark for the default face), e.g. MediaPipe Face Mesh output;
 //! * `--openface FILE`: OpenFace 2.0 CSV (`x_0..x_67`, `y_0..y_67`).
@@ -32,7 +33,8 @@ use std::time::Instant;
     Input formats:\n  FRAMES      a folder of PNG/JPEG frames (natural name order; other files ignored), a glob, or a video file (MP4, MOV, M4V, AVI, MKV, WebM, MPEG; decoded by ffmpeg, which must be installed), with green markers on the feature points\n  \
     --tracks    CSV with header frame,index,x,y (px, origin top-left, y down; index = mesh vertex = MediaPipe landmark)\n  \
     --openface  OpenFace 2.0 CSV (x_0..x_67, y_0..y_67)\n  \
-    FRAMES --flow --tracks FILE   frames without markers, the neutral frame's points from the tracks file's rows of that frame\n\n\
+    FRAMES --flow --tracks FILE   frames without markers, the neutral frame's points from the tracks file's rows of that frame\n  \
+    FRAMES --landmarks   frames without markers, MediaPipe's 468 landmarks found in every frame (its models built in)\n\n\
     Frame 0 (or --neutral N) must show the neutral face. Without any input, the shipped real landmark track is used."
 )]
 struct Args {
@@ -58,6 +60,24 @@ struct Args {
     /// (3.35 px) and 1–2.5 cm made it 0.03–0.14 px worse.
     #[arg(long, value_name = "CM", default_value_t = 0.0, requires = "flow")]
     flow_mask_cm: f32,
+    /// FRAMES have no markers: find the face and its 468 landmarks in every frame with
+    /// MediaPipe's face detector and landmark model (built in, run in this process), and
+    /// estimate from those. Written also as `landmarks.csv`. A frame without a face is
+    /// reported as missing.
+    #[arg(long, requires = "frames", conflicts_with_all = ["tracks", "flow", "openface"])]
+    landmarks: bool,
+    /// Find the landmarks (as --landmarks does), write them to OUT/landmarks.csv (the tracks
+    /// CSV that --tracks reads), and stop.
+    #[arg(long, requires = "frames", conflicts_with_all = ["tracks", "flow", "openface"])]
+    landmarks_only: bool,
+    /// With --landmarks: run the face detector on every frame (MediaPipe's static mode)
+    /// instead of following the face from the last frame's landmarks (its video mode).
+    #[arg(long)]
+    detect_every_frame: bool,
+    /// With --landmarks: leave the landmarks as the model gives them, without the One-Euro
+    /// filter over time.
+    #[arg(long)]
+    no_landmark_filter: bool,
     /// OpenFace 2.0 CSV instead of images.
     #[arg(long, conflicts_with_all = ["frames", "tracks"])]
     openface: Option<PathBuf>,
@@ -299,6 +319,44 @@ impl Progress for Bar {
     }
 }
 
+/// `--landmarks-only`: the landmarks of every frame into OUT/landmarks.csv.
+fn landmarks_only(args: &Args, input: String, params: landmarks::TrackerParams, started: Instant) -> Result<()> {
+    let read = ReadOptions { skip_bad_frames: args.skip_bad_frames, ..ReadOptions::default() };
+    let mut bar = Bar(indicatif::ProgressBar::hidden());
+    let (frames, info, skipped) = muscle_face::pipeline::landmark_tracks(input, params, &read, args.fps, &mut bar)?;
+    let out_dir = args.out.clone().unwrap_or_else(|| info.default_out.clone());
+    let inputs: Vec<&std::path::Path> = info.paths.iter().map(PathBuf::as_path).collect();
+    let staging =
+        muscle_face::output::Staging::new(&out_dir, &inputs, args.force, muscle_face::output::ESTIMATE_SCHEMA)?;
+    let mut csv = tracks::TRACKS_CSV_HEADER.to_string();
+    for frame in &frames {
+        csv += &tracks::tracks_csv_rows(frame.frame, frame.points_px.iter().map(|(&v, &p)| (v, Some(p))));
+    }
+    staging.write(folder::LANDMARKS_CSV, csv.as_bytes())?;
+    staging.commit()?;
+    let faceless: Vec<usize> = frames.iter().filter(|f| f.points_px.is_empty()).map(|f| f.frame).collect();
+    let seconds = started.elapsed().as_secs_f64();
+    println!(
+        "input: {} ({} frames, {} with a face, {} skipped as unreadable)",
+        info.name,
+        frames.len(),
+        frames.len() - faceless.len(),
+        skipped.len()
+    );
+    if !faceless.is_empty() {
+        let listed: Vec<String> = faceless.iter().take(20).map(|k| k.to_string()).collect();
+        let more = if faceless.len() > 20 { format!(" … and {} more", faceless.len() - 20) } else { String::new() };
+        eprintln!("warning: no face found in frames {}{more}; they have no rows", listed.join(", "));
+    }
+    println!(
+        "{} frames in {seconds:.2} s ({:.0} frames/s, the models' loading included); landmarks in {}",
+        frames.len(),
+        frames.len() as f64 / seconds.max(1e-9),
+        out_dir.join(folder::LANDMARKS_CSV).display()
+    );
+    Ok(())
+}
+
 fn run() -> Result<()> {
     let args = Args::parse();
     let request = match &args.backend {
@@ -315,6 +373,18 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         bail!(
             "give one input: FRAMES or --tracks (both together with --flow: frames without markers, the neutral frame's points from the tracks)"
         );
+    }
+    let finds_landmarks = args.landmarks || args.landmarks_only;
+    if (args.detect_every_frame || args.no_landmark_filter) && !finds_landmarks {
+        bail!("--detect-every-frame and --no-landmark-filter go with --landmarks or --landmarks-only");
+    }
+    let landmark_params = finds_landmarks.then(|| landmarks::TrackerParams {
+        detect_every_frame: args.detect_every_frame,
+        filter: (!args.no_landmark_filter).then(landmarks::LandmarkFilter::default),
+        ..landmarks::TrackerParams::default()
+    });
+    if let (true, Some(frames), Some(params)) = (args.landmarks_only, &args.frames, landmark_params) {
+        return landmarks_only(&args, frames.clone(), params, started);
     }
     let flow_neutral_points = match (&args.tracks, args.flow) {
         (Some(path), true) => {
@@ -356,6 +426,7 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         marker_swaps: args.swap_markers.clone(),
         flow_neutral_points,
         flow_mask_radius_cm: args.flow_mask_cm,
+        landmarks: landmark_params,
     };
     let params = EstimateParams {
         neutral_frame: args.neutral,
@@ -441,8 +512,9 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         rows.len() as f64 / summary.frames_s.max(1e-9),
     );
     let frames_note = if summary.wrote_frames { ", frames/" } else { "" };
+    let landmarks_note = if finds_landmarks { ", landmarks.csv" } else { "" };
     println!(
-        "results in {}/ (muscles.csv, aus.csv, tracked.csv, regenerated.csv, report.json{frames_note})",
+        "results in {}/ (muscles.csv, aus.csv, tracked.csv{landmarks_note}, regenerated.csv, report.json{frames_note})",
         summary.out_dir.display()
     );
     Ok(())

@@ -25,11 +25,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     names.sort();
     let images: Vec<image::RgbImage> =
         names.iter().map(|p| image::open(p).map(|i| i.to_rgb8())).collect::<Result<_, _>>()?;
-    let networks = Networks::from_tflite(DETECTOR, LANDMARKER)?;
+    let networks = std::sync::Arc::new(Networks::from_tflite(DETECTOR, LANDMARKER)?);
     std::fs::create_dir_all(out_dir)?;
     for (name, detect_every_frame) in [("static.csv", true), ("tracked.csv", false)] {
-        let mut tracker =
-            Tracker::new(&networks, TrackerParams { detect_every_frame, filter: None, ..TrackerParams::default() });
+        let mut tracker = Tracker::new(
+            networks.clone(),
+            TrackerParams { detect_every_frame, filter: None, ..TrackerParams::default() },
+        );
         let mut csv = String::from("frame,index,x,y\n");
         let mut times_ms = Vec::new();
         let (mut detections, mut faceless) = (0, 0);

@@ -74,8 +74,8 @@ pub struct FrameLandmarks {
 
 /// Follows one face through a sequence's frames.
 #[derive(Debug)]
-pub struct Tracker<'a> {
-    networks: &'a Networks,
+pub struct Tracker {
+    networks: std::sync::Arc<Networks>,
     params: TrackerParams,
     last: Option<FaceLandmarks>,
     filter: Option<FilterState>,
@@ -119,9 +119,9 @@ fn smoothing(cutoff_hz: f32, dt_s: f32) -> f32 {
     1.0 / (1.0 + tau / dt_s)
 }
 
-impl<'a> Tracker<'a> {
+impl Tracker {
     /// A tracker that has seen no frame yet.
-    pub fn new(networks: &'a Networks, params: TrackerParams) -> Self {
+    pub fn new(networks: std::sync::Arc<Networks>, params: TrackerParams) -> Self {
         Self { networks, params, last: None, filter: None }
     }
 

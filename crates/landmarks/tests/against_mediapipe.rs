@@ -38,8 +38,8 @@ fn mean_distance(ours: &[[f32; 3]], theirs: &[[f32; 2]]) -> f32 {
 }
 
 fn run(params: TrackerParams) -> Vec<Vec<[f32; 3]>> {
-    let networks = Networks::from_tflite(DETECTOR, LANDMARKER).unwrap();
-    let mut tracker = Tracker::new(&networks, params);
+    let networks = std::sync::Arc::new(Networks::from_tflite(DETECTOR, LANDMARKER).unwrap());
+    let mut tracker = Tracker::new(networks.clone(), params);
     frames()
         .iter()
         .enumerate()

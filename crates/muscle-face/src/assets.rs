@@ -1,7 +1,8 @@
 //! The default assets: built into every binary, or read from a folder.
 //!
 //! The files a run needs by default (the face mesh, the tissue, muscle, preset, feature-point
-//! and camera files, the three networks and the shipped real landmark track) are compiled in,
+//! and camera files, the three networks, the shipped real landmark track and MediaPipe's face
+//! detector and landmark model) are compiled in,
 //! so a binary copied or installed anywhere (`cargo install --path .`) runs on its own. Set
 //! `MUSCLE_FACE_ASSETS` to a folder laid out like `assets/` to read them from there instead:
 //! an edited muscle layout, or networks that `train` wrote elsewhere. The commands that write
@@ -32,6 +33,11 @@ pub const REAL_TRACK: &str = "samples/real-smile-mediapipe-landmarks.csv";
 /// The image size of the video [`REAL_TRACK`] was landmarked on (px).
 pub const REAL_TRACK_SIZE_PX: [u32; 2] = [640, 360];
 
+/// MediaPipe's face detector (`crates/landmarks`).
+pub const FACE_DETECTOR: &str = "mediapipe/face_detection_short_range.tflite";
+/// MediaPipe's face landmark model (`crates/landmarks`).
+pub const FACE_LANDMARKER: &str = "mediapipe/face_landmark.tflite";
+
 /// py-feat's map from FACS action units to the MediaPipe mesh, for out-of-model tests.
 pub const AU_MESH: &str = "pyfeat-au-mesh/au_to_mesh_pls_v4.json";
 
@@ -59,6 +65,8 @@ const BUILT_IN: &[(&str, &[u8])] = built_in!(
     "networks/mouth.json",
     "samples/real-smile-mediapipe-landmarks.csv",
     "pyfeat-au-mesh/au_to_mesh_pls_v4.json",
+    "mediapipe/face_detection_short_range.tflite",
+    "mediapipe/face_landmark.tflite",
 );
 
 /// The paths of the built-in files, relative to the assets folder.

@@ -649,6 +649,42 @@ impl FlowTracking {
     }
 }
 
+/// Frames without markers whose face MediaPipe's detector and landmark model find
+/// ([`landmarks::Tracker`]): every frame's 468 landmarks are its points; a frame without a
+/// face has none.
+#[derive(Debug)]
+pub struct LandmarkTracking {
+    tracker: landmarks::Tracker,
+    fps: f32,
+    frames: usize,
+}
+
+impl LandmarkTracking {
+    /// Loads the two networks ([`crate::assets::FACE_DETECTOR`], [`crate::assets::FACE_LANDMARKER`])
+    /// and follows a face through frames shown at `fps`.
+    pub fn new(params: landmarks::TrackerParams, fps: f32) -> Result<Self> {
+        let assets = crate::assets::Assets::from_env();
+        let (detector, landmarker) =
+            (assets.read(crate::assets::FACE_DETECTOR)?, assets.read(crate::assets::FACE_LANDMARKER)?);
+        let networks = landmarks::Networks::from_tflite(&detector.bytes, &landmarker.bytes)
+            .with_context(|| format!("loading {} and {}", detector.name, landmarker.name))?;
+        Ok(Self { tracker: landmarks::Tracker::new(std::sync::Arc::new(networks), params), fps, frames: 0 })
+    }
+
+    /// The next frame's landmarks (px of `frame`), by vertex; none when it shows no face.
+    pub fn track(&mut self, frame: &WorkingFrame) -> Result<std::collections::BTreeMap<u32, [f32; 2]>> {
+        let image = &frame.image;
+        let view =
+            landmarks::RgbFrame { width: image.width() as usize, height: image.height() as usize, rgb: image.as_raw() };
+        let time_s = self.frames as f32 / self.fps;
+        self.frames += 1;
+        let found = self.tracker.track(view, time_s)?;
+        Ok(found.face.map_or_else(Default::default, |face| {
+            (0u32..).zip(&face.points_px).map(|(v, p)| (v, [p[0], p[1]])).collect()
+        }))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::FlowMasks;

@@ -1,5 +1,5 @@
 //! An [`Estimation`] written to an output folder: `muscles.csv`, `aus.csv` (action-unit
-//! intensities in OpenFace's columns, see [`crate::aus`]), `tracked.csv`, `regenerated.csv`,
+//! intensities in OpenFace's columns, see [`crate::aus`]), `tracked.csv` (and as `landmarks.csv` when they are the landmarks the project found), `regenerated.csv`,
 //! `report.json`, and for marker frames `frames/` (the regenerated face
 //! textured with the neutral frame, and side by side with the input). Everything is written
 //! into a staging folder and renamed into place when the run succeeds (see
@@ -9,7 +9,7 @@ use super::{Estimation, Event, Progress};
 use crate::frames::{self, WorkingFrame};
 use crate::output::{ESTIMATE_SCHEMA, OutputFile, PngEffort, Staging};
 use crate::tracks::{self, FramePoints};
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use glam::Vec2;
 use rayon::prelude::*;
 use std::path::PathBuf;
@@ -97,6 +97,9 @@ pub struct Summary {
     /// Whether `frames/` was written.
     pub wrote_frames: bool,
 }
+
+/// The landmarks MediaPipe's models found in frames without markers, as tracks CSV.
+pub const LANDMARKS_CSV: &str = "landmarks.csv";
 
 /// The run's CSV files, staged.
 struct Outputs {
@@ -208,6 +211,11 @@ pub fn write_folder(
     outputs.aus.finish()?;
     outputs.tracked.finish()?;
     outputs.regenerated.finish()?;
+    if estimation.finds_landmarks() {
+        // The landmarks found, under the name `estimate --landmarks-only` gives them.
+        let (from, to) = (staging.path("tracked.csv"), staging.path(LANDMARKS_CSV));
+        std::fs::copy(&from, &to).with_context(|| format!("cannot copy {} to {}", from.display(), to.display()))?;
+    }
 
     let input_name = &estimation.input().name;
     if rows.is_empty() {

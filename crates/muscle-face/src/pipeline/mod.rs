@@ -68,6 +68,9 @@ pub struct ReadOptions {
     /// With flow: each feature point's motion is the mean over the §5 mask of this radius
     /// around it on the model's rest face ([`frames::FlowMasks`]; cm); 0 takes its own point.
     pub flow_mask_radius_cm: f32,
+    /// Image frames without markers (unless `flow_neutral_points` is given): every frame's
+    /// points are MediaPipe's 468 face landmarks, found by [`frames::LandmarkTracking`].
+    pub landmarks: Option<landmarks::TrackerParams>,
 }
 
 impl Default for ReadOptions {
@@ -81,6 +84,7 @@ impl Default for ReadOptions {
             marker_swaps: Vec::new(),
             flow_neutral_points: None,
             flow_mask_radius_cm: 0.0,
+            landmarks: None,
         }
     }
 }
@@ -225,6 +229,8 @@ enum ImageTracking {
     Markers(Box<MarkerTracking>),
     /// The neutral frame's points followed by optical flow.
     Flow(Box<frames::FlowTracking>),
+    /// MediaPipe's face landmarks found in every frame.
+    Landmarks(Box<frames::LandmarkTracking>),
 }
 
 /// Image frames, from disk or memory, their points tracked from the neutral frame on.
@@ -330,10 +336,13 @@ impl MarkerSource {
                 tracked
             }
             ImageTracking::Flow(tracking) => tracking.track(&working).with_context(|| name)?,
+            ImageTracking::Landmarks(tracking) => tracking.track(&working).with_context(|| name)?,
         };
+        let missing_reason = (tracked.is_empty() && matches!(self.tracking, ImageTracking::Landmarks(_)))
+            .then(|| "no face found".to_string());
         let points_px = tracked.into_iter().map(|(v, p)| (v, p.map(|c| c / working.scale))).collect();
         self.current = Some(working);
-        Ok(Some(FramePoints { frame: k, points_px, missing_reason: None }))
+        Ok(Some(FramePoints { frame: k, points_px, missing_reason }))
     }
 }
 
@@ -382,6 +391,54 @@ impl Source {
     }
 }
 
+/// A folder or glob of frames, or a video file, and what it is called.
+fn image_frames(input: String) -> Result<(MarkerFrames, InputInfo)> {
+    if crate::video::is_video(Path::new(&input)) {
+        let path = PathBuf::from(&input);
+        let video = crate::video::VideoFrames::open(&path)?;
+        let info = InputInfo { name: input, default_out: stem_out(&path), paths: vec![path] };
+        return Ok((MarkerFrames::Video(Box::new(video)), info));
+    }
+    let paths = frames::list_frames(&input)?;
+    let name = Path::new(input.trim_end_matches('/'))
+        .file_name()
+        .map_or("frames".into(), |n| n.to_string_lossy().into_owned());
+    // The folder itself, so that an output that is the folder is named as such.
+    let mut inputs = paths.clone();
+    if Path::new(&input).is_dir() {
+        inputs.insert(0, PathBuf::from(&input));
+    }
+    let info = InputInfo { name: input, default_out: PathBuf::from("out").join(name), paths: inputs };
+    Ok((MarkerFrames::Files { paths, next: 0 }, info))
+}
+
+/// MediaPipe's landmarks of every frame of `input` (a folder or glob of frames, or a video),
+/// without estimating anything (`estimate --landmarks-only`): per frame its 468 points, none
+/// on a frame without a face; `fps` times the frames for the filter. Frames that cannot be
+/// read stop the run, or are skipped and named with `read.skip_bad_frames`.
+pub fn landmark_tracks(
+    input: String,
+    params: landmarks::TrackerParams,
+    read: &ReadOptions,
+    fps: f32,
+    progress: &mut dyn Progress,
+) -> Result<(Vec<FramePoints>, InputInfo, Vec<String>)> {
+    let (frames, info) = image_frames(input)?;
+    let tracking = ImageTracking::Landmarks(Box::new(frames::LandmarkTracking::new(params, fps)?));
+    let mut source = MarkerSource::new(frames, tracking, read.skip_bad_frames);
+    progress.start(source.left);
+    let mut found = Vec::new();
+    while let Some(points) = source.next_frame()? {
+        if progress.should_stop() {
+            bail!("stopped at frame {}", points.frame);
+        }
+        found.push(points);
+        progress.advance(1);
+    }
+    progress.finish();
+    Ok((found, info, source.skipped))
+}
+
 /// What the input is called and where it is.
 #[derive(Clone, Debug)]
 pub struct InputInfo {
@@ -427,8 +484,11 @@ impl Estimation {
             max_gap_frames: read.max_gap_frames,
             ..ReadLimits::new(model.face.tissue.surface_count())
         };
-        let markers = |frames: MarkerFrames| {
+        let markers = |frames: MarkerFrames| -> Result<Source> {
             let tracking = match &read.flow_neutral_points {
+                None if let Some(landmarks) = read.landmarks => {
+                    ImageTracking::Landmarks(Box::new(frames::LandmarkTracking::new(landmarks, params.fps)?))
+                }
                 Some(points) => {
                     let mut tracking = frames::FlowTracking::new(points);
                     if read.flow_mask_radius_cm > 0.0 {
@@ -443,7 +503,7 @@ impl Estimation {
                     MarkerTracking::new(&model, params).with_swaps(read.marker_swaps.clone()),
                 )),
             };
-            Source::Markers(Box::new(MarkerSource::new(frames, tracking, read.skip_bad_frames)))
+            Ok(Source::Markers(Box::new(MarkerSource::new(frames, tracking, read.skip_bad_frames))))
         };
         let (mut source, info) = match input {
             Input::Tracks(path) => (
@@ -456,24 +516,9 @@ impl Estimation {
                     InputInfo { name: path.display().to_string(), default_out: stem_out(&path), paths: vec![path] };
                 (Source::Frames(frames.into_iter()), info)
             }
-            Input::Frames(input) if crate::video::is_video(Path::new(&input)) => {
-                let path = PathBuf::from(&input);
-                let video = crate::video::VideoFrames::open(&path)?;
-                let info = InputInfo { name: input, default_out: stem_out(&path), paths: vec![path] };
-                (markers(MarkerFrames::Video(Box::new(video))), info)
-            }
             Input::Frames(input) => {
-                let paths = frames::list_frames(&input)?;
-                let name = Path::new(input.trim_end_matches('/'))
-                    .file_name()
-                    .map_or("frames".into(), |n| n.to_string_lossy().into_owned());
-                // The folder itself, so that an output that is the folder is named as such.
-                let mut inputs = paths.clone();
-                if Path::new(&input).is_dir() {
-                    inputs.insert(0, PathBuf::from(&input));
-                }
-                let info = InputInfo { name: input, default_out: PathBuf::from("out").join(name), paths: inputs };
-                (markers(MarkerFrames::Files { paths, next: 0 }), info)
+                let (frames, info) = image_frames(input)?;
+                (markers(frames)?, info)
             }
             Input::Points { name, frames } => {
                 if let Some(pair) = frames.windows(2).find(|w| w[1].frame <= w[0].frame) {
@@ -499,7 +544,7 @@ impl Estimation {
             }
             Input::Images { name, frames } => {
                 let info = InputInfo { default_out: PathBuf::from("out").join(&name), name, paths: Vec::new() };
-                (markers(MarkerFrames::Memory(frames.into())), info)
+                (markers(MarkerFrames::Memory(frames.into()))?, info)
             }
             Input::BuiltInTrack => {
                 let assets = crate::assets::Assets::from_env();
@@ -601,10 +646,16 @@ impl Estimation {
         match &self.source {
             Source::Markers(source) => match &source.tracking {
                 ImageTracking::Markers(tracking) => tracking.neutral_match.as_ref(),
-                ImageTracking::Flow(_) => None,
+                ImageTracking::Flow(_) | ImageTracking::Landmarks(_) => None,
             },
             _ => None,
         }
+    }
+
+    /// Whether the frames' points are MediaPipe's landmarks found by the project
+    /// ([`ReadOptions::landmarks`]).
+    pub fn finds_landmarks(&self) -> bool {
+        matches!(&self.source, Source::Markers(source) if matches!(source.tracking, ImageTracking::Landmarks(_)))
     }
 
     /// How often the markers were matched again after being lost.
@@ -612,7 +663,7 @@ impl Estimation {
         match &self.source {
             Source::Markers(source) => match &source.tracking {
                 ImageTracking::Markers(tracking) => tracking.reacquisitions,
-                ImageTracking::Flow(_) => 0,
+                ImageTracking::Flow(_) | ImageTracking::Landmarks(_) => 0,
             },
             _ => 0,
         }
