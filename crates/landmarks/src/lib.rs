@@ -53,27 +53,23 @@ impl RgbFrame<'_> {
         Ok(())
     }
 
-    /// Channel `c` at pixel (x, y), clamped to the frame (the border replicated).
-    fn at(&self, x: isize, y: isize, c: usize) -> f32 {
-        let x = x.clamp(0, self.width as isize - 1) as usize;
-        let y = y.clamp(0, self.height as isize - 1) as usize;
-        self.rgb[(y * self.width + x) * 3 + c] as f32
-    }
-
     /// The three channels bilinearly interpolated at (x, y) in OpenCV's convention (pixel
-    /// (i, j)'s centre at (i, j)); `None` outside the frame's pixel centres by more than a
-    /// pixel.
+    /// (i, j)'s centre at (i, j)), the border replicated beyond the frame; `None` outside the
+    /// frame's pixel centres by more than a pixel.
     fn bilinear(&self, x: f32, y: f32) -> Option<[f32; 3]> {
         if !(x > -1.0 && y > -1.0 && x < self.width as f32 && y < self.height as f32) {
             return None;
         }
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
-        let (x0, y0) = (x0 as isize, y0 as isize);
+        let column = |x: f32| (x.max(0.0) as usize).min(self.width - 1) * 3;
+        let row = |y: f32| (y.max(0.0) as usize).min(self.height - 1) * self.width * 3;
+        let (left, right, top, bottom) = (column(x0), column(x0 + 1.0), row(y0), row(y0 + 1.0));
+        let px = |offset: usize, c: usize| self.rgb[offset + c] as f32;
         Some(std::array::from_fn(|c| {
-            let top = self.at(x0, y0, c) * (1.0 - fx) + self.at(x0 + 1, y0, c) * fx;
-            let bottom = self.at(x0, y0 + 1, c) * (1.0 - fx) + self.at(x0 + 1, y0 + 1, c) * fx;
-            top * (1.0 - fy) + bottom * fy
+            let upper = px(top + left, c) * (1.0 - fx) + px(top + right, c) * fx;
+            let lower = px(bottom + left, c) * (1.0 - fx) + px(bottom + right, c) * fx;
+            upper * (1.0 - fy) + lower * fy
         }))
     }
 }

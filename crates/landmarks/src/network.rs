@@ -19,12 +19,11 @@ pub enum NetworkError {
     Frame { width: usize, height: usize, bytes: usize },
 }
 
-type Plan = std::sync::Arc<TypedRunnableModel>;
-
 pub(crate) struct Network {
     name: &'static str,
     side_px: usize,
-    plan: Plan,
+    /// The plan's state, made once and run again for every input.
+    state: std::sync::Mutex<TypedSimpleState>,
 }
 
 impl std::fmt::Debug for Network {
@@ -40,7 +39,8 @@ impl Network {
         let mut reader = bytes;
         let model = tract_tflite::tflite().model_for_read(&mut reader).map_err(load)?;
         let plan = model.into_optimized().map_err(load)?.into_runnable().map_err(load)?;
-        Ok(Self { name, side_px, plan })
+        let state = std::sync::Mutex::new(plan.spawn().map_err(load)?);
+        Ok(Self { name, side_px, state })
     }
 
     /// Runs on `input` (side × side × 3 floats, rows top to bottom); every output flattened.
@@ -48,7 +48,8 @@ impl Network {
         let run = |e: TractError| NetworkError::Run { network: self.name, message: format!("{e:#}") };
         let s = self.side_px;
         let tensor = Tensor::from_shape(&[1, s, s, 3], &input).map_err(run)?;
-        let outputs = self.plan.run(tvec!(tensor.into())).map_err(run)?;
+        let mut state = self.state.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let outputs = state.run(tvec!(tensor.into())).map_err(run)?;
         outputs.iter().map(|o| Ok(o.to_plain_array_view::<f32>().map_err(run)?.iter().copied().collect())).collect()
     }
 }
