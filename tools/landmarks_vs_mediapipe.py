@@ -4,6 +4,7 @@
     pip install mediapipe==0.10.21 opencv-python-headless
     python3 tools/landmarks_vs_mediapipe.py fixture VIDEO OUT_DIR [--frames 0-5] [--crop X,Y,W,H]
     python3 tools/landmarks_vs_mediapipe.py compare FRAMES_DIR OURS_STATIC.csv OURS_TRACKED.csv
+    python3 tools/landmarks_vs_mediapipe.py compare FRAMES_DIR --run target/release/examples/landmarks_of_frames
 
 `fixture` writes the chosen frames of VIDEO (cropped, if asked) as OUT_DIR/frame_NNNN.png and,
 for exactly those pixels, MediaPipe's legacy face mesh (the same two .tflite models the project
@@ -14,7 +15,9 @@ of pixel (i, j) at (i + 0.5, j + 0.5)).
 `compare` runs the same on a folder of frames and prints the mean distance (px) of the
 project's landmarks (`landmarks` example or `estimate --landmarks-only` output) from
 MediaPipe's, static against static and tracked against video mode, beside MediaPipe's own two
-modes' distance, and MediaPipe's time a frame in each mode (its landmark calls alone).
+modes' distance, and MediaPipe's time a frame in each mode (its landmark calls alone). With
+--run it first runs the project's `landmarks_of_frames` example on the frames (into a temporary
+folder), so both sides' times come from one run, and prints their ratio.
 Not run by the tests; the fixture it writes is what they check.
 """
 import argparse
@@ -114,6 +117,21 @@ def compare(args):
     video, video_times = mediapipe_landmarks(images, False)
     as_dicts = lambda rows: {k: dict(enumerate(v)) for k, v in rows.items()}
     static, video = as_dicts(static), as_dicts(video)
+    ours_ms = {}
+    if args.run:
+        import re
+        import subprocess
+        import tempfile
+
+        out = tempfile.mkdtemp(prefix="landmarks-")
+        printed = subprocess.run([args.run, args.frames, out], check=True, capture_output=True, text=True).stdout
+        for line in printed.splitlines():
+            m = re.match(r"(static|tracked)\.csv: .*?([0-9.]+) ms a frame \(median\)", line)
+            if m:
+                ours_ms[m.group(1)] = float(m.group(2))
+        args.ours_static, args.ours_tracked = os.path.join(out, "static.csv"), os.path.join(out, "tracked.csv")
+    if not (args.ours_static and args.ours_tracked):
+        sys.exit("give OURS_STATIC.csv and OURS_TRACKED.csv, or --run")
     ours_static, ours_tracked = read_tracks(args.ours_static), read_tracks(args.ours_tracked)
     print(f"{len(images)} frames of {args.frames}")
     print("| pair | mean px | frames in common |")
@@ -127,6 +145,12 @@ def compare(args):
         print(f"| {label} | {d:.3f} | {n} |")
     ms = lambda t: 1000 * sorted(t)[len(t) // 2]
     print(f"MediaPipe a frame (median): static {ms(static_times):.2f} ms, video mode {ms(video_times):.2f} ms")
+    if ours_ms:
+        print(
+            f"ours a frame (median): detector on every frame {ours_ms['static']:.2f} ms "
+            f"({ours_ms['static'] / ms(static_times):.2f}x MediaPipe's static mode), tracked {ours_ms['tracked']:.2f} ms "
+            f"({ours_ms['tracked'] / ms(video_times):.2f}x its video mode)"
+        )
 
 
 def main():
@@ -139,8 +163,9 @@ def main():
     f.add_argument("--crop")
     c = sub.add_parser("compare")
     c.add_argument("frames")
-    c.add_argument("ours_static")
-    c.add_argument("ours_tracked")
+    c.add_argument("ours_static", nargs="?")
+    c.add_argument("ours_tracked", nargs="?")
+    c.add_argument("--run", metavar="LANDMARKS_OF_FRAMES")
     args = parser.parse_args()
     fixture(args) if args.command == "fixture" else compare(args)
 
