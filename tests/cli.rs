@@ -735,3 +735,16 @@ fn landmarks_estimate_frames_without_markers_and_report_a_frame_without_a_face()
     let muscles = std::fs::read_to_string(out.join("muscles.csv")).unwrap();
     assert_eq!(muscles.lines().count(), 1 + count - 1, "a row for each frame with a face");
 }
+
+#[test]
+fn frames_whose_neutral_frame_shows_no_markers_are_estimated_from_the_face_landmarks() {
+    let dir = scratch("no-markers");
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let count = landmark_frames(&frames, &[]);
+    let out = dir.join("out");
+    let (ok, stderr) = estimate(&[frames.to_str().unwrap(), "--no-frames", "--out", out.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("shows no markers"), "the switch is said: {stderr}");
+    assert_eq!(read_tracks(&out.join("landmarks.csv")).len(), count * 468);
+}

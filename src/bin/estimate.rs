@@ -34,7 +34,7 @@ use std::time::Instant;
     --tracks    CSV with header frame,index,x,y (px, origin top-left, y down; index = mesh vertex = MediaPipe landmark)\n  \
     --openface  OpenFace 2.0 CSV (x_0..x_67, y_0..y_67)\n  \
     FRAMES --flow --tracks FILE   frames without markers, the neutral frame's points from the tracks file's rows of that frame\n  \
-    FRAMES --landmarks   frames without markers, MediaPipe's 468 landmarks found in every frame (its models built in)\n\n\
+    FRAMES --landmarks   frames without markers, MediaPipe's 468 landmarks found in every frame (its models built in; taken so without --landmarks when the neutral frame shows no marker)\n\n\
     Frame 0 (or --neutral N) must show the neutral face. Without any input, the shipped real landmark track is used."
 )]
 struct Args {
@@ -63,18 +63,19 @@ struct Args {
     /// FRAMES have no markers: find the face and its 468 landmarks in every frame with
     /// MediaPipe's face detector and landmark model (built in, run in this process), and
     /// estimate from those. Written also as `landmarks.csv`. A frame without a face is
-    /// reported as missing.
+    /// reported as missing. Frames whose neutral frame shows no marker at all are taken this
+    /// way without it.
     #[arg(long, requires = "frames", conflicts_with_all = ["tracks", "flow", "openface"])]
     landmarks: bool,
     /// Find the landmarks (as --landmarks does), write them to OUT/landmarks.csv (the tracks
     /// CSV that --tracks reads), and stop.
     #[arg(long, requires = "frames", conflicts_with_all = ["tracks", "flow", "openface"])]
     landmarks_only: bool,
-    /// With --landmarks: run the face detector on every frame (MediaPipe's static mode)
+    /// Frames without markers: run the face detector on every frame (MediaPipe's static mode)
     /// instead of following the face from the last frame's landmarks (its video mode).
     #[arg(long)]
     detect_every_frame: bool,
-    /// With --landmarks: leave the landmarks as the model gives them, without the One-Euro
+    /// Frames without markers: leave the landmarks as the model gives them, without the One-Euro
     /// filter over time.
     #[arg(long)]
     no_landmark_filter: bool,
@@ -375,16 +376,18 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         );
     }
     let finds_landmarks = args.landmarks || args.landmarks_only;
-    if (args.detect_every_frame || args.no_landmark_filter) && !finds_landmarks {
-        bail!("--detect-every-frame and --no-landmark-filter go with --landmarks or --landmarks-only");
+    if (args.detect_every_frame || args.no_landmark_filter) && (args.tracks.is_some() || args.openface.is_some()) {
+        bail!(
+            "--detect-every-frame and --no-landmark-filter go with frames or a video, not with --tracks or --openface"
+        );
     }
-    let landmark_params = finds_landmarks.then(|| landmarks::TrackerParams {
+    let tracker_params = landmarks::TrackerParams {
         detect_every_frame: args.detect_every_frame,
         filter: (!args.no_landmark_filter).then(landmarks::LandmarkFilter::default),
         ..landmarks::TrackerParams::default()
-    });
-    if let (true, Some(frames), Some(params)) = (args.landmarks_only, &args.frames, landmark_params) {
-        return landmarks_only(&args, frames.clone(), params, started);
+    };
+    if let (true, Some(frames)) = (args.landmarks_only, &args.frames) {
+        return landmarks_only(&args, frames.clone(), tracker_params, started);
     }
     let flow_neutral_points = match (&args.tracks, args.flow) {
         (Some(path), true) => {
@@ -426,7 +429,9 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         marker_swaps: args.swap_markers.clone(),
         flow_neutral_points,
         flow_mask_radius_cm: args.flow_mask_cm,
-        landmarks: landmark_params,
+        landmarks: finds_landmarks.then_some(tracker_params),
+        // Frames read for markers whose neutral frame shows none: the face's landmarks.
+        landmarks_if_no_markers: (!args.flow).then_some(tracker_params),
     };
     let params = EstimateParams {
         neutral_frame: args.neutral,
@@ -512,7 +517,7 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         rows.len() as f64 / summary.frames_s.max(1e-9),
     );
     let frames_note = if summary.wrote_frames { ", frames/" } else { "" };
-    let landmarks_note = if finds_landmarks { ", landmarks.csv" } else { "" };
+    let landmarks_note = if summary.out_dir.join(folder::LANDMARKS_CSV).exists() { ", landmarks.csv" } else { "" };
     println!(
         "results in {}/ (muscles.csv, aus.csv, tracked.csv{landmarks_note}, regenerated.csv, report.json{frames_note})",
         summary.out_dir.display()

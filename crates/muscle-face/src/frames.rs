@@ -297,15 +297,31 @@ impl MarkerTracking {
         self
     }
 
+    /// The marker detector and tracking parameters for frames of `view`'s size, and their
+    /// scale from the 640×480 defaults.
+    fn detector_for(view: markers::RgbView<'_>) -> Result<(markers::Detector, markers::TrackerParams, f32)> {
+        let [w, h] = MARKER_REFERENCE_SIZE_PX;
+        let factor = ((view.width() * view.height()) as f32 / (w * h) as f32).sqrt();
+        let params = markers::TrackerParams::default().scaled(factor);
+        Ok((markers::Detector::new(params.detector)?, params, factor))
+    }
+
+    /// How many markers the placement chart has.
+    pub fn expected_markers(&self) -> usize {
+        self.model_feature_px.len()
+    }
+
+    /// Whether the neutral frame `view` shows no marker at all (frames without markers).
+    pub fn finds_no_markers(&self, view: markers::RgbView<'_>) -> Result<bool> {
+        Ok(Self::detector_for(view)?.0.detect(view).is_empty())
+    }
+
     /// The markers of the next frame, by vertex (the first call takes the neutral frame).
     pub fn track(&mut self, view: markers::RgbView<'_>) -> Result<std::collections::BTreeMap<u32, [f32; 2]>> {
         let (tracker, detector) = match &mut self.tracking {
             Some(tracking) => tracking,
             None => {
-                let [w, h] = MARKER_REFERENCE_SIZE_PX;
-                let factor = ((view.width() * view.height()) as f32 / (w * h) as f32).sqrt();
-                let params = markers::TrackerParams::default().scaled(factor);
-                let mut detector = markers::Detector::new(params.detector)?;
+                let (mut detector, params, factor) = Self::detector_for(view)?;
                 let detections = detector.detect(view);
                 let (expected, quality) =
                     associate_neutral(&self.model_feature_px, &detections, factor, self.allowed_missing, &self.swaps)

@@ -71,6 +71,9 @@ pub struct ReadOptions {
     /// Image frames without markers (unless `flow_neutral_points` is given): every frame's
     /// points are MediaPipe's 468 face landmarks, found by [`frames::LandmarkTracking`].
     pub landmarks: Option<landmarks::TrackerParams>,
+    /// Image frames otherwise read for markers: when the neutral frame shows none at all, its
+    /// face's landmarks are found instead, as with `landmarks`.
+    pub landmarks_if_no_markers: Option<landmarks::TrackerParams>,
 }
 
 impl Default for ReadOptions {
@@ -85,6 +88,7 @@ impl Default for ReadOptions {
             flow_neutral_points: None,
             flow_mask_radius_cm: 0.0,
             landmarks: None,
+            landmarks_if_no_markers: None,
         }
     }
 }
@@ -245,6 +249,9 @@ struct MarkerSource {
     skipped: Vec<String>,
     /// The last frame read at its working size.
     current: Option<WorkingFrame>,
+    /// Find the landmarks instead (with these parameters, at this frame rate) when the neutral
+    /// frame shows no markers ([`ReadOptions::landmarks_if_no_markers`]).
+    landmarks_if_no_markers: Option<(landmarks::TrackerParams, f32)>,
 }
 
 #[derive(Debug)]
@@ -265,7 +272,16 @@ impl MarkerSource {
             MarkerFrames::Memory(images) => Some(images.len()),
             MarkerFrames::Video(_) => None,
         };
-        Self { frames, left, size: None, tracking, skip_bad_frames, skipped: Vec::new(), current: None }
+        Self {
+            frames,
+            left,
+            size: None,
+            tracking,
+            skip_bad_frames,
+            skipped: Vec::new(),
+            current: None,
+            landmarks_if_no_markers: None,
+        }
     }
 
     /// The next frame that can be read, its number and where it came from.
@@ -324,6 +340,18 @@ impl MarkerSource {
     fn next_frame(&mut self) -> Result<Option<FramePoints>> {
         let Some((k, image, name)) = self.read()? else { return Ok(None) };
         let working = WorkingFrame::new(image);
+        let mut switched = None;
+        if let (ImageTracking::Markers(tracking), Some((params, fps))) = (&self.tracking, self.landmarks_if_no_markers)
+            && tracking.neutral_match.is_none()
+        {
+            let image = &working.image;
+            let view = markers::RgbView::new(image.width() as usize, image.height() as usize, image.as_raw())?;
+            if tracking.finds_no_markers(view)? {
+                eprintln!("notice: {name} shows no markers: finding the face's landmarks in every frame instead");
+                switched = Some(tracking.expected_markers());
+                self.tracking = ImageTracking::Landmarks(Box::new(frames::LandmarkTracking::new(params, fps)?));
+            }
+        }
         let tracked = match &mut self.tracking {
             ImageTracking::Markers(tracking) => {
                 let image = &working.image;
@@ -338,8 +366,13 @@ impl MarkerSource {
             ImageTracking::Flow(tracking) => tracking.track(&working).with_context(|| name)?,
             ImageTracking::Landmarks(tracking) => tracking.track(&working).with_context(|| name)?,
         };
-        let missing_reason = (tracked.is_empty() && matches!(self.tracking, ImageTracking::Landmarks(_)))
-            .then(|| "no face found".to_string());
+        let missing_reason =
+            (tracked.is_empty() && matches!(self.tracking, ImageTracking::Landmarks(_))).then(|| match switched {
+                Some(chart) => {
+                    format!("no face found, and no markers (found 0 markers, the placement chart has {chart})")
+                }
+                None => "no face found".to_string(),
+            });
         let points_px = tracked.into_iter().map(|(v, p)| (v, p.map(|c| c / working.scale))).collect();
         self.current = Some(working);
         Ok(Some(FramePoints { frame: k, points_px, missing_reason }))
@@ -503,7 +536,11 @@ impl Estimation {
                     MarkerTracking::new(&model, params).with_swaps(read.marker_swaps.clone()),
                 )),
             };
-            Ok(Source::Markers(Box::new(MarkerSource::new(frames, tracking, read.skip_bad_frames))))
+            let mut source = MarkerSource::new(frames, tracking, read.skip_bad_frames);
+            if matches!(source.tracking, ImageTracking::Markers(_)) {
+                source.landmarks_if_no_markers = read.landmarks_if_no_markers.map(|l| (l, params.fps));
+            }
+            Ok(Source::Markers(Box::new(source)))
         };
         let (mut source, info) = match input {
             Input::Tracks(path) => (
