@@ -77,7 +77,8 @@ pub struct FrameLandmarks {
 pub struct Tracker {
     networks: std::sync::Arc<Networks>,
     params: TrackerParams,
-    last: Option<FaceLandmarks>,
+    /// The crop the last frame's landmarks give the next frame.
+    next_roi: Option<Roi>,
     filter: Option<FilterState>,
 }
 
@@ -122,24 +123,21 @@ fn smoothing(cutoff_hz: f32, dt_s: f32) -> f32 {
 impl Tracker {
     /// A tracker that has seen no frame yet.
     pub fn new(networks: std::sync::Arc<Networks>, params: TrackerParams) -> Self {
-        Self { networks, params, last: None, filter: None }
+        Self { networks, params, next_roi: None, filter: None }
     }
 
     /// The landmarks of the next frame, shown at `time_s`.
     pub fn track(&mut self, frame: RgbFrame<'_>, time_s: f32) -> Result<FrameLandmarks, NetworkError> {
-        let followed = match (&self.last, self.params.detect_every_frame) {
-            (Some(last), false) => {
-                let face = self.networks.landmarks(frame, &Roi::from_landmarks(&last.points_px))?;
-                self.kept(face)
-            }
+        let followed = match (self.next_roi, self.params.detect_every_frame) {
+            (Some(roi), false) => self.accepted(self.networks.landmarks(frame, &roi)?, true),
             _ => None,
         };
-        let (face, detected) = match followed {
-            Some(face) => (Some(face), false),
+        let (found, detected) = match followed {
+            Some(found) => (Some(found), false),
             None => (self.detected(frame)?, true),
         };
-        self.last = face.clone();
-        let Some(mut face) = face else {
+        self.next_roi = found.as_ref().map(|(_, next)| *next);
+        let Some((mut face, _)) = found else {
             self.filter = None;
             return Ok(FrameLandmarks { face: None, detected });
         };
@@ -149,21 +147,22 @@ impl Tracker {
         Ok(FrameLandmarks { face: Some(face), detected })
     }
 
-    /// `face` when it is present and centred in its crop.
-    fn kept(&self, face: FaceLandmarks) -> Option<FaceLandmarks> {
+    /// `face` and the crop its landmarks give the next frame, when the face is present and,
+    /// with `check_drift`, its landmarks are centred in the crop they were found in.
+    fn accepted(&self, face: FaceLandmarks, check_drift: bool) -> Option<(FaceLandmarks, Roi)> {
         if face.presence < self.params.min_presence {
             return None;
         }
-        let centre = Roi::from_landmarks(&face.points_px).centre_px;
-        let drift = ((centre[0] - face.roi.centre_px[0]).powi(2) + (centre[1] - face.roi.centre_px[1]).powi(2)).sqrt();
-        (drift <= self.params.max_drift_share * face.roi.side_px).then_some(face)
+        let next = Roi::from_landmarks(&face.points_px);
+        let (centre, found_in) = (next.centre_px, face.roi.centre_px);
+        let drift = ((centre[0] - found_in[0]).powi(2) + (centre[1] - found_in[1]).powi(2)).sqrt();
+        (!check_drift || drift <= self.params.max_drift_share * face.roi.side_px).then_some((face, next))
     }
 
-    /// The best detection's landmarks, if it has a face.
-    fn detected(&self, frame: RgbFrame<'_>) -> Result<Option<FaceLandmarks>, NetworkError> {
+    /// The best detection's landmarks and the crop they give the next frame, if it has a face.
+    fn detected(&self, frame: RgbFrame<'_>) -> Result<Option<(FaceLandmarks, Roi)>, NetworkError> {
         let Some(best) = self.networks.detector.detect(frame)?.into_iter().next() else { return Ok(None) };
-        let face = self.networks.landmarks(frame, &Roi::from_detection(&best))?;
-        Ok((face.presence >= self.params.min_presence).then_some(face))
+        Ok(self.accepted(self.networks.landmarks(frame, &Roi::from_detection(&best))?, false))
     }
 
     /// One-Euro filters every coordinate of `face` (the last filtered frame's state carried).
