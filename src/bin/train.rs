@@ -193,10 +193,9 @@ fn main() -> Result<()> {
     let feature_vertices: Vec<u32> = features.points.iter().map(|p| p.vertex).collect();
     let flow_started = Instant::now();
     let projected = match args.inputs {
-        PatternInputs::Projected => surfaces_cm
-            .iter()
-            .map(|surface| surface.iter().map(|&p| camera.project(p).map(Vec2::from)).collect())
-            .collect(),
+        PatternInputs::Projected => {
+            surfaces_cm.iter().map(|surface| muscle_face::fitting::projected_px(&camera, surface)).collect()
+        }
         PatternInputs::Flow => {
             anyhow::ensure!(
                 args.flow_mask_cm >= 0.0 && args.flow_mask_cm.is_finite(),

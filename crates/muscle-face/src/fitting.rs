@@ -17,7 +17,12 @@ use render::Camera;
 /// Every vertex of the model's rest face projected through the model camera (px; `None`
 /// behind the camera): the model side of the neutral fit.
 pub fn rest_face_px(face: &Face, camera: &Camera) -> Vec<Option<Vec2>> {
-    face.tissue.surface.positions_cm.iter().map(|&p| camera.project(p).map(Vec2::from)).collect()
+    projected_px(camera, &face.tissue.surface.positions_cm)
+}
+
+/// Every point of `points_cm` projected through `camera` (px; `None` behind the camera).
+pub fn projected_px(camera: &Camera, points_cm: &[[f32; 3]]) -> Vec<Option<Vec2>> {
+    points_cm.iter().map(|&p| camera.project(p).map(Vec2::from)).collect()
 }
 
 /// x ↦ A x + t.

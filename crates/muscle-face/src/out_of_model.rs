@@ -145,7 +145,7 @@ impl OutOfModel {
 
     /// `face_cm` in the camera's image (px), `None` where behind it.
     fn project(&self, face_cm: &[[f32; 3]]) -> Vec<Option<Vec2>> {
-        face_cm.iter().map(|p| self.camera.project(*p).map(Vec2::from)).collect()
+        crate::fitting::projected_px(&self.camera, face_cm)
     }
 
     /// `expression` ramped from neutral to full over [`RAMP_FRAMES`] frames, in the image.

@@ -102,11 +102,10 @@ pub fn simulate(
     camera: &Camera,
     actions: &[Action],
 ) -> Result<Vec<Vec<Option<Vec2>>>, SolveError> {
-    Ok(simulate_surfaces(face, solver, actions)?.iter().map(|surface| project(camera, surface)).collect())
-}
-
-fn project(camera: &Camera, surface_cm: &[[f32; 3]]) -> Vec<Option<Vec2>> {
-    surface_cm.iter().map(|&p| camera.project(p).map(Vec2::from)).collect()
+    Ok(simulate_surfaces(face, solver, actions)?
+        .iter()
+        .map(|surface| crate::fitting::projected_px(camera, surface))
+        .collect())
 }
 
 /// The seed of the skin texture that flow patterns are rendered with
@@ -157,7 +156,7 @@ pub fn followed_by_flow(
     inputs: FlowInputs,
 ) -> anyhow::Result<Vec<Vec<Option<Vec2>>>> {
     let rest_cm = &face.tissue.surface.positions_cm;
-    let rest_px = project(camera, rest_cm);
+    let rest_px = crate::fitting::rest_face_px(face, camera);
     let texcoords_px: Vec<[f32; 2]> = rest_px.iter().map(|p| p.map_or([0.0, 0.0], |p| p.to_array())).collect();
     let texture = crate::out_of_model::skin_texture_seeded(camera.width_px(), camera.height_px(), FLOW_TEXTURE_SEED);
     let view = render::RgbaView { width: texture.width(), height: texture.height(), rgba: texture.as_raw() };
