@@ -340,28 +340,36 @@ impl MarkerSource {
     fn next_frame(&mut self) -> Result<Option<FramePoints>> {
         let Some((k, image, name)) = self.read()? else { return Ok(None) };
         let working = WorkingFrame::new(image);
+        // The placement chart's size, when the neutral frame showed no marker and the frames
+        // are taken by their landmarks from here on.
         let mut switched = None;
-        if let (ImageTracking::Markers(tracking), Some((params, fps))) = (&self.tracking, self.landmarks_if_no_markers)
-            && tracking.neutral_match.is_none()
-        {
-            let image = &working.image;
-            let view = markers::RgbView::new(image.width() as usize, image.height() as usize, image.as_raw())?;
-            if tracking.finds_no_markers(view)? {
-                eprintln!("notice: {name} shows no markers: finding the face's landmarks in every frame instead");
-                switched = Some(tracking.expected_markers());
-                self.tracking = ImageTracking::Landmarks(Box::new(frames::LandmarkTracking::new(params, fps)?));
-            }
-        }
         let tracked = match &mut self.tracking {
             ImageTracking::Markers(tracking) => {
                 let image = &working.image;
                 let view = markers::RgbView::new(image.width() as usize, image.height() as usize, image.as_raw())?;
                 let neutral = tracking.neutral_match.is_none();
-                let tracked = tracking.track(view).with_context(|| name)?;
-                if neutral && let Some(matching) = &mut tracking.neutral_match {
-                    matching.scale(1.0 / working.scale);
+                match tracking.track(view) {
+                    Ok(tracked) => {
+                        if neutral && let Some(matching) = &mut tracking.neutral_match {
+                            matching.scale(1.0 / working.scale);
+                        }
+                        tracked
+                    }
+                    // Only a neutral frame that failed its matching is looked at again.
+                    Err(error) => match self.landmarks_if_no_markers {
+                        Some((params, fps)) if neutral && tracking.finds_no_markers(view)? => {
+                            eprintln!(
+                                "notice: {name} shows no markers: finding the face's landmarks in every frame instead"
+                            );
+                            switched = Some(tracking.expected_markers());
+                            let mut landmarks = frames::LandmarkTracking::new(params, fps)?;
+                            let tracked = landmarks.track(&working).with_context(|| name)?;
+                            self.tracking = ImageTracking::Landmarks(Box::new(landmarks));
+                            tracked
+                        }
+                        _ => return Err(error.context(name)),
+                    },
                 }
-                tracked
             }
             ImageTracking::Flow(tracking) => tracking.track(&working).with_context(|| name)?,
             ImageTracking::Landmarks(tracking) => tracking.track(&working).with_context(|| name)?,
