@@ -517,7 +517,7 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         rows.len() as f64 / summary.frames_s.max(1e-9),
     );
     let frames_note = if summary.wrote_frames { ", frames/" } else { "" };
-    let landmarks_note = if summary.out_dir.join(folder::LANDMARKS_CSV).exists() { ", landmarks.csv" } else { "" };
+    let landmarks_note = if summary.wrote_landmarks { ", landmarks.csv" } else { "" };
     println!(
         "results in {}/ (muscles.csv, aus.csv, tracked.csv{landmarks_note}, regenerated.csv, report.json{frames_note})",
         summary.out_dir.display()

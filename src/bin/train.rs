@@ -2,7 +2,8 @@
 //! writes them to `assets/networks/`, and prints the closed test of §4-1 beside the paper's
 //! Table 1, and the same test on random muscle vectors that were not trained on.
 //!
-//! `cargo run --release --bin train [-- --patterns paper|rich] [--inputs projected|flow] [--seed N]`
+//! `cargo run --release --bin train [-- --patterns paper|rich] [--inputs projected|flow]
+//! [--seed N]`
 
 use anyhow::{Context, Result};
 use clap::Parser;

@@ -676,8 +676,8 @@ pub struct LandmarkTracking {
 }
 
 impl LandmarkTracking {
-    /// Loads the two networks ([`crate::assets::FACE_DETECTOR`], [`crate::assets::FACE_LANDMARKER`])
-    /// and follows a face through frames shown at `fps`.
+    /// Loads the two networks ([`crate::assets::FACE_DETECTOR`],
+    /// [`crate::assets::FACE_LANDMARKER`]) and follows a face through frames shown at `fps`.
     pub fn new(params: landmarks::TrackerParams, fps: f32) -> Result<Self> {
         let assets = crate::assets::Assets::from_env();
         let (detector, landmarker) =

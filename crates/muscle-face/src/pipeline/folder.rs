@@ -1,5 +1,6 @@
 //! An [`Estimation`] written to an output folder: `muscles.csv`, `aus.csv` (action-unit
-//! intensities in OpenFace's columns, see [`crate::aus`]), `tracked.csv` (and as `landmarks.csv` when they are the landmarks the project found), `regenerated.csv`,
+//! intensities in OpenFace's columns, see [`crate::aus`]), `tracked.csv` (also as
+//! `landmarks.csv` when the points are the face landmarks the run found), `regenerated.csv`,
 //! `report.json`, and for marker frames `frames/` (the regenerated face
 //! textured with the neutral frame, and side by side with the input). Everything is written
 //! into a staging folder and renamed into place when the run succeeds (see
@@ -96,6 +97,8 @@ pub struct Summary {
     pub frames_s: f64,
     /// Whether `frames/` was written.
     pub wrote_frames: bool,
+    /// Whether `landmarks.csv` was written.
+    pub wrote_landmarks: bool,
 }
 
 /// The landmarks MediaPipe's models found in frames without markers, as tracks CSV.
@@ -281,6 +284,7 @@ pub fn write_folder(
         unreliable,
         frames_s,
         wrote_frames: painter.is_some(),
+        wrote_landmarks: estimation.finds_landmarks(),
     })
 }
 

@@ -2,9 +2,10 @@
 //! yields to a folder ([`folder`]), `open_test` scores it against the truth, and the Muscle
 //! Editor shows it.
 //!
-//! An [`Estimation`] opens an input (marker frames on disk or in memory, a tracks CSV, an
-//! OpenFace CSV, points in memory, the shipped landmark track), reads past the frames before the neutral one,
-//! fits the face to the neutral frame, and then hands out [`Event`]s in frame order: frames
+//! An [`Estimation`] opens an input (image frames on disk, in memory or in a video, their
+//! points found as markers, followed by flow or as the face's landmarks; a tracks CSV, an
+//! OpenFace CSV, points in memory, the shipped landmark track), reads past the frames before
+//! the neutral one, fits the face to the neutral frame, and then hands out [`Event`]s in frame order: frames
 //! estimated [`EstimateParams::frames_per_batch`] at a time (their settles share the threads),
 //! and runs of frames that could not be estimated, with the reason.
 
