@@ -74,20 +74,18 @@ impl Roi {
     /// corner-to-corner warp, as MediaPipe's converter does); values in [0, 1].
     pub(crate) fn sample(&self, frame: RgbFrame<'_>) -> Vec<f32> {
         let s = INPUT_SIDE_PX as f32;
-        let (w, h) = (frame.width as f32 - 1.0, frame.height as f32 - 1.0);
         // The frame point of crop pixel (i, j) is origin + i·step_x + j·step_y.
         let origin = self.to_frame([0.0, 0.0]);
         let x_end = self.to_frame([1.0, 0.0]);
         let y_end = self.to_frame([0.0, 1.0]);
         let step_x = [(x_end[0] - origin[0]) / s, (x_end[1] - origin[1]) / s];
         let step_y = [(y_end[0] - origin[0]) / s, (y_end[1] - origin[1]) / s];
-        let mut input = Vec::with_capacity(INPUT_SIDE_PX * INPUT_SIDE_PX * 3);
-        for j in 0..INPUT_SIDE_PX {
+        let mut input = vec![0.0; INPUT_SIDE_PX * INPUT_SIDE_PX * 3];
+        for (j, input_row) in input.chunks_exact_mut(INPUT_SIDE_PX * 3).enumerate() {
             let row = [origin[0] + j as f32 * step_y[0], origin[1] + j as f32 * step_y[1]];
-            for i in 0..INPUT_SIDE_PX {
+            for (i, input_px) in input_row.chunks_exact_mut(3).enumerate() {
                 let p = [row[0] + i as f32 * step_x[0], row[1] + i as f32 * step_x[1]];
-                let rgb = frame.bilinear(p[0].clamp(0.0, w), p[1].clamp(0.0, h)).unwrap_or([0.0; 3]);
-                input.extend(rgb.map(|c| c / 255.0));
+                input_px.copy_from_slice(&frame.bilinear_clamped(p[0], p[1]).map(|c| c / 255.0));
             }
         }
         input

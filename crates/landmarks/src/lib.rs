@@ -54,23 +54,27 @@ impl RgbFrame<'_> {
     }
 
     /// The three channels bilinearly interpolated at (x, y) in OpenCV's convention (pixel
-    /// (i, j)'s centre at (i, j)), the border replicated beyond the frame; `None` outside the
-    /// frame's pixel centres by more than a pixel.
+    /// (i, j)'s centre at (i, j)), the border replicated beyond the frame.
+    pub(crate) fn bilinear_clamped(&self, x: f32, y: f32) -> [f32; 3] {
+        let (x, y) = (x.clamp(0.0, (self.width - 1) as f32), y.clamp(0.0, (self.height - 1) as f32));
+        // Truncation is floor() here, x and y being ≥ 0, and needs no library call.
+        let (x0, y0) = (x as usize, y as usize);
+        let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+        let stride = self.width * 3;
+        let (left, right) = (x0 * 3, (x0 + 1).min(self.width - 1) * 3);
+        let (top, bottom) = (y0 * stride, (y0 + 1).min(self.height - 1) * stride);
+        let (upper_row, lower_row) = (&self.rgb[top..top + stride], &self.rgb[bottom..bottom + stride]);
+        // The three channels at once, as one vector.
+        let px = |row: &[u8], i: usize| glam::Vec3A::new(row[i] as f32, row[i + 1] as f32, row[i + 2] as f32);
+        let upper = px(upper_row, left) * (1.0 - fx) + px(upper_row, right) * fx;
+        let lower = px(lower_row, left) * (1.0 - fx) + px(lower_row, right) * fx;
+        (upper * (1.0 - fy) + lower * fy).to_array()
+    }
+
+    /// [`Self::bilinear_clamped`], `None` outside the frame's pixel centres by a pixel or more.
     fn bilinear(&self, x: f32, y: f32) -> Option<[f32; 3]> {
-        if !(x > -1.0 && y > -1.0 && x < self.width as f32 && y < self.height as f32) {
-            return None;
-        }
-        let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = (x - x0, y - y0);
-        let column = |x: f32| (x.max(0.0) as usize).min(self.width - 1) * 3;
-        let row = |y: f32| (y.max(0.0) as usize).min(self.height - 1) * self.width * 3;
-        let (left, right, top, bottom) = (column(x0), column(x0 + 1.0), row(y0), row(y0 + 1.0));
-        let px = |offset: usize, c: usize| self.rgb[offset + c] as f32;
-        Some(std::array::from_fn(|c| {
-            let upper = px(top + left, c) * (1.0 - fx) + px(top + right, c) * fx;
-            let lower = px(bottom + left, c) * (1.0 - fx) + px(bottom + right, c) * fx;
-            upper * (1.0 - fy) + lower * fy
-        }))
+        let inside = x > -1.0 && y > -1.0 && x < self.width as f32 && y < self.height as f32;
+        inside.then(|| self.bilinear_clamped(x, y))
     }
 }
 
