@@ -172,24 +172,78 @@ fn a_weighted_affine_fit_follows_the_heavy_points() {
     assert_eq!(Affine2::fit_weighted(&from, &to, None), Affine2::fit(&from, &to));
 }
 
-#[test]
-fn a_thin_plate_spline_takes_its_values_at_its_sites_and_keeps_an_affine_field_affine() {
-    use muscle_face::fitting::thin_plate;
-    let sites = points();
-    let affine = |p: Vec2| Vec2::new(0.3 * p.x - 0.1 * p.y + 2.0, 0.05 * p.x + 0.2 * p.y - 1.0);
-    let values: Vec<Vec2> = sites.iter().map(|&p| affine(p)).collect();
-    let queries = [Vec2::new(13.0, 27.0), Vec2::new(200.0, -50.0)];
-    let field = thin_plate(&sites, &values, &queries, 0.0).unwrap();
-    for (q, f) in queries.iter().zip(&field) {
-        assert!(f.distance(affine(*q)) < 1e-2, "{q}: {f} against {}", affine(*q));
+/// A flat grid of `columns × rows` vertices, its unit squares each cut into two triangles,
+/// vertex `row * columns + column` at (column, row, 0); with `opening`, the squares of column
+/// `opening.0` from row `opening.1` on are left out: an opening a square wide.
+fn grid(columns: u32, rows: u32, opening: Option<(u32, u32)>) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let positions = (0..rows).flat_map(|r| (0..columns).map(move |c| [c as f32, r as f32, 0.0])).collect();
+    let mut triangles = Vec::new();
+    for r in 0..rows - 1 {
+        for c in 0..columns - 1 {
+            let v = |dc: u32, dr: u32| (r + dr) * columns + c + dc;
+            if opening.is_some_and(|(column, row)| c == column && r >= row) {
+                continue;
+            }
+            triangles.push([v(0, 0), v(1, 0), v(1, 1)]);
+            triangles.push([v(0, 0), v(1, 1), v(0, 1)]);
+        }
     }
-    // A bump at one site: taken there exactly, fading away from it, and smoothing lowers it.
-    let bump: Vec<Vec2> = (0..sites.len()).map(|i| if i == 3 { Vec2::new(4.0, 0.0) } else { Vec2::ZERO }).collect();
-    let exact = thin_plate(&sites, &bump, &sites, 0.0).unwrap();
-    assert!(exact.iter().zip(&bump).all(|(a, b)| a.distance(*b) < 1e-3));
-    let smoothed = thin_plate(&sites, &bump, &[sites[3]], 1e5).unwrap();
-    assert!(smoothed[0].x < 3.9 && smoothed[0].x > 0.0, "{}", smoothed[0]);
-    assert!(thin_plate(&sites[..2], &bump[..2], &queries, 0.0).is_none(), "two sites do not make a plane");
+    (positions, triangles)
+}
+
+#[test]
+fn the_biharmonic_spread_keeps_known_values_and_is_smooth_between_them() {
+    use muscle_face::fitting::biharmonic_on_mesh;
+    let (positions, triangles) = grid(9, 9, None);
+    // Known on the outline: a linear field, 0–4 across. The inside takes it nearly: the energy
+    // counts the outline's own Laplacian rows too, which bend it a little.
+    let linear = |v: u32| Vec2::new(0.5 * (v % 9) as f32 + 1.0, -0.25 * (v / 9) as f32);
+    let outline: std::collections::BTreeMap<u32, Vec2> =
+        (0..81).filter(|v| v % 9 == 0 || v % 9 == 8 || v / 9 == 0 || v / 9 == 8).map(|v| (v, linear(v))).collect();
+    let field = biharmonic_on_mesh(&positions, &triangles, &outline);
+    for (&v, &value) in &outline {
+        assert_eq!(field[v as usize], Some(value), "vertex {v} is known");
+    }
+    let worst = (0..81u32).map(|v| field[v as usize].unwrap().distance(linear(v))).fold(0.0, f32::max);
+    assert!(worst < 0.3, "{worst}: a linear field on a flat grid stays nearly linear");
+    // One bump in the middle: taken there, fading toward the outline held at zero.
+    let mut bump: std::collections::BTreeMap<u32, Vec2> = outline.keys().map(|&v| (v, Vec2::ZERO)).collect();
+    bump.insert(40, Vec2::new(4.0, 0.0));
+    let field = biharmonic_on_mesh(&positions, &triangles, &bump);
+    let x = |column: u32| field[(4 * 9 + column) as usize].unwrap().x;
+    assert_eq!(x(4), 4.0);
+    assert!(x(4) > x(3) && x(3) > x(2) && x(2) > x(1) && x(1) > 0.0, "{} {} {}", x(3), x(2), x(1));
+}
+
+#[test]
+fn the_biharmonic_spread_goes_around_an_opening_not_across_it_and_leaves_an_island_unknown() {
+    use muscle_face::fitting::biharmonic_on_mesh;
+    // A 9 × 9 grid with an opening up the middle from row 2, between columns 4 and 5: the two
+    // sides meet only below it. Known: 0 on the left edge, 10 on the right.
+    let (positions, triangles) = grid(9, 9, Some((4, 2)));
+    let known: std::collections::BTreeMap<u32, Vec2> =
+        (0..9).flat_map(|r| [(r * 9, Vec2::ZERO), (r * 9 + 8, Vec2::new(10.0, 0.0))]).collect();
+    let field = biharmonic_on_mesh(&positions, &triangles, &known);
+    let (left, right) = (field[8 * 9 + 4].unwrap().x, field[8 * 9 + 5].unwrap().x);
+    let (open_left, open_right) = {
+        let (positions, triangles) = grid(9, 9, None);
+        let field = biharmonic_on_mesh(&positions, &triangles, &known);
+        (field[8 * 9 + 4].unwrap().x, field[8 * 9 + 5].unwrap().x)
+    };
+    // Joined, neighbouring columns differ by about a column's share of 10; across the opening,
+    // each of its edges holds to its own side.
+    println!(
+        "top row, columns 4 and 5: {open_left:.2} and {open_right:.2} joined, {left:.2} and {right:.2} with the opening"
+    );
+    assert!((open_right - open_left) < 2.0, "{open_left} {open_right}");
+    assert!(right - left > 2.0 * (open_right - open_left), "the opening's two edges: {left} and {right}");
+    // A vertex no known vertex reaches (an island) is left unknown.
+    let mut island = triangles.clone();
+    island.retain(|t| t.iter().all(|&v| v != 80));
+    let field =
+        biharmonic_on_mesh(&positions, &island, &known.iter().filter(|e| *e.0 != 80).map(|(&v, &o)| (v, o)).collect());
+    assert_eq!(field[80], None);
+    assert!(field[79].is_some());
 }
 
 /// The default camera's pinhole: 600 px focal length, image centre (320, 240).

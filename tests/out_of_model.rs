@@ -310,8 +310,10 @@ fn points_in_memory_of_a_vertex_the_face_lacks_are_refused_naming_the_frame() {
 
 #[test]
 fn given_only_the_feature_points_the_regenerated_neutral_face_takes_the_persons_shape_between_them() {
-    // Off the 42 points the person's shape is spread by a thin-plate spline; with the model's
-    // shape kept there instead, this face was 4.1 px from the truth at its neutral frame.
+    // Off the 42 points the person's shape is spread from them along the surface
+    // (`estimate::spread_shape_offsets`); with the model's shape kept there instead, this face
+    // was 4.1 px from the truth at its neutral frame, with a thin-plate spline over the image
+    // 2.21 px.
     let (model, test) = setup();
     let truth = test.face_px(&[]).unwrap();
     let vertices: Vec<u32> = model.features.points.iter().map(|p| p.vertex).collect();

@@ -168,7 +168,7 @@ pub struct NeutralFit {
     pub model_to_image: Affine2,
     /// Per vertex, the person's own shape (px), added to every regenerated frame so the
     /// regenerated neutral face is the person's: at a tracked vertex what the affine fit
-    /// leaves, elsewhere the thin-plate spline through those (see [`spread_shape_offsets`]).
+    /// leaves, elsewhere spread from those along the surface (see [`spread_shape_offsets`]).
     pub shape_offsets_px: BTreeMap<u32, Vec2>,
     /// RMS residual of a similarity fit (pose and scale only), px.
     pub similarity_residual_px: f32,
@@ -182,33 +182,24 @@ pub struct NeutralFit {
     pub interpolated_feature_points: Vec<u32>,
 }
 
-/// Smoothing of the thin-plate spread of the person's shape (kernel units, px² ln px on the
-/// model image). A little, so that a marker's noise does not bend the face between markers;
-/// on the noise-free out-of-model test (`out_of_model`, 42 points) the regenerated face was
-/// 3.10 px from the truth with none, 3.14 px with this, 3.38 px with ten times more.
-pub const SHAPE_SMOOTHING: f64 = 50.0;
-
-/// The person's shape at every vertex of the model image `model_px` from its `measured`
-/// offsets (what the neutral frame's affine fit leaves at the tracked vertices): the measured
-/// ones as they are, the others from the thin-plate spline through them over the model image,
-/// so a vertex between markers follows them instead of keeping the model's shape. With every
-/// vertex measured (a dense landmark track) nothing is spread.
-pub fn spread_shape_offsets(measured: &BTreeMap<u32, Vec2>, model_px: &[Option<Vec2>]) -> BTreeMap<u32, Vec2> {
-    let (sites, values): (Vec<Vec2>, Vec<Vec2>) =
-        measured.iter().filter_map(|(&v, &o)| Some((model_px.get(v as usize).copied().flatten()?, o))).unzip();
-    let queries: Vec<(u32, Vec2)> = (0..model_px.len() as u32)
-        .filter(|v| !measured.contains_key(v))
-        .filter_map(|v| Some((v, model_px[v as usize]?)))
-        .collect();
-    let mut all = measured.clone();
-    if queries.is_empty() {
-        return all;
-    }
-    let at: Vec<Vec2> = queries.iter().map(|q| q.1).collect();
-    if let Some(spread) = crate::fitting::thin_plate(&sites, &values, &at, SHAPE_SMOOTHING) {
-        all.extend(queries.iter().map(|q| q.0).zip(spread));
-    }
-    all
+/// The person's shape at every vertex of the face's surface from its `measured` offsets (what
+/// the neutral frame's affine fit leaves at the tracked vertices, px of the image): the
+/// measured ones as they are, the others spread from them along the surface
+/// ([`crate::fitting::biharmonic_on_mesh`] over the rest face with its openings cut), so a
+/// vertex between markers follows them instead of keeping the model's shape, and the upper
+/// lip follows the upper lip's markers, not the lower's. With every vertex measured (a dense
+/// landmark track) nothing is spread.
+///
+/// Spread over the surface rather than over the image (a thin-plate spline through the
+/// offsets), the neutral face given MediaPipe's 42 feature points of a real person came
+/// nearer to the other 426 of MediaPipe's landmarks: 1.18 px against 1.55 on the shipped real
+/// track and 2.06 against 2.35 on a 472-frame sequence of another person; with each vertex's
+/// Laplacian weighted by its area (the textbook biharmonic), 1.27 and 2.14.
+pub fn spread_shape_offsets(face: &Face, measured: &BTreeMap<u32, Vec2>) -> BTreeMap<u32, Vec2> {
+    let surface = &face.tissue.surface;
+    let count = face.tissue.surface_count();
+    let spread = crate::fitting::biharmonic_on_mesh(&surface.positions_cm[..count], &surface.triangles, measured);
+    spread.into_iter().enumerate().filter_map(|(v, offset)| Some((v as u32, offset?))).collect()
 }
 
 /// Why a sequence cannot be estimated.
@@ -484,7 +475,7 @@ impl Sequence {
                 Some((v, p - model_to_image.apply(model_neutral_px.get(v as usize).copied().flatten()?)))
             })
             .collect();
-        let shape_offsets_px = spread_shape_offsets(&measured_offsets, &model_neutral_px);
+        let shape_offsets_px = spread_shape_offsets(face, &measured_offsets);
         let fit = NeutralFit {
             model_to_image,
             shape_offsets_px,

@@ -13,6 +13,7 @@
 use face::Face;
 use glam::{DMat3, DVec3, Mat2, Mat3, Vec2, Vec3};
 use render::Camera;
+use std::collections::BTreeMap;
 
 /// Every vertex of the model's rest face projected through the model camera (px; `None`
 /// behind the camera): the model side of the neutral fit.
@@ -611,53 +612,71 @@ pub fn estimate_focal_px(
 pub const STABLE_VERTICES: [u32; 20] =
     [197, 195, 5, 4, 1, 19, 21, 251, 162, 389, 127, 356, 34, 264, 234, 454, 227, 447, 93, 323];
 
-/// The thin-plate spline through `values[i]` at `sites[i]` (2D), evaluated at `queries`: the
-/// smoothest 2D field (least bending energy) that takes those values there and is affine far
-/// away. `smoothing` (≥ 0, in the kernel's units) relaxes it toward a fit rather than an
-/// interpolation, for noisy values. `None` with fewer than three sites or when they are
-/// collinear.
-pub fn thin_plate(sites: &[Vec2], values: &[Vec2], queries: &[Vec2], smoothing: f64) -> Option<Vec<Vec2>> {
-    let n = sites.len();
-    if n < 3 || values.len() != n {
-        return None;
-    }
-    let kernel = |a: Vec2, b: Vec2| {
-        let r2 = f64::from(a.distance_squared(b));
-        if r2 <= 0.0 { 0.0 } else { 0.5 * r2 * r2.ln() }
-    };
-    // [K + sI, P; Pᵀ, 0] [w; a] = [v; 0], P = [1 x y], for x and y at once.
-    let size = n + 3;
-    let mut m = vec![0.0f64; size * size];
-    let mut rhs = vec![[0.0f64; 2]; size];
-    for i in 0..n {
-        for j in 0..n {
-            m[i * size + j] = kernel(sites[i], sites[j]) + if i == j { smoothing } else { 0.0 };
+/// The smoothest field over a triangle mesh that takes the `known` values at their vertices:
+/// the one whose cotangent Laplacian (from the 3D positions) is least in the sum of squares
+/// over the vertices (a discrete biharmonic field). It spreads along the surface, so values do
+/// not cross an opening cut into the mesh (the mouth, the eyes) the way a field over the image
+/// would. Per vertex (`positions_cm`'s numbering): a known value as it is, a spread one, or
+/// `None` for a vertex no known vertex reaches along the triangles' edges.
+pub fn biharmonic_on_mesh(
+    positions_cm: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    known: &BTreeMap<u32, Vec2>,
+) -> Vec<Option<Vec2>> {
+    let n = positions_cm.len();
+    let at = |v: u32| DVec3::from(positions_cm[v as usize].map(f64::from));
+    // The Laplacian's rows, L = D − W with W the cotangent weights, as sparse maps.
+    let mut rows: Vec<BTreeMap<usize, f64>> = vec![BTreeMap::new(); n];
+    for t in triangles.iter().filter(|t| t.iter().all(|&v| (v as usize) < n)) {
+        for k in 0..3 {
+            let (i, j, opposite) = (t[(k + 1) % 3] as usize, t[(k + 2) % 3] as usize, t[k]);
+            let (u, w) = (at(i as u32) - at(opposite), at(j as u32) - at(opposite));
+            let half_cot = 0.5 * u.dot(w) / u.cross(w).length().max(1e-12);
+            for (a, b) in [(i, j), (j, i)] {
+                *rows[a].entry(b).or_default() -= half_cot;
+                *rows[a].entry(a).or_default() += half_cot;
+            }
         }
-        let p = [1.0, f64::from(sites[i].x), f64::from(sites[i].y)];
-        for (k, &pk) in p.iter().enumerate() {
-            m[i * size + n + k] = pk;
-            m[(n + k) * size + i] = pk;
-        }
-        rhs[i] = [f64::from(values[i].x), f64::from(values[i].y)];
     }
-    let solution = solve_dense(&mut m, &mut rhs, size)?;
-    Some(
-        queries
-            .iter()
-            .map(|&q| {
-                let mut out = [solution[n][0], solution[n][1]];
-                for c in 0..2 {
-                    out[c] += solution[n + 1][c] * f64::from(q.x) + solution[n + 2][c] * f64::from(q.y);
+    // The free vertices a known one reaches; the others stay unknown.
+    let mut reached: Vec<bool> = (0..n).map(|v| known.contains_key(&(v as u32))).collect();
+    let mut queue: Vec<usize> = (0..n).filter(|&v| reached[v]).collect();
+    while let Some(v) = queue.pop() {
+        for &u in rows[v].keys() {
+            if !reached[u] {
+                reached[u] = true;
+                queue.push(u);
+            }
+        }
+    }
+    let free: Vec<usize> = (0..n).filter(|&v| reached[v] && !known.contains_key(&(v as u32))).collect();
+    let index: BTreeMap<usize, usize> = free.iter().enumerate().map(|(k, &v)| (v, k)).collect();
+    // Minimise Σ_k (L x)_k² over the free x: (Lᵀ L)_ff x_f = −(Lᵀ L)_fc x_c.
+    let size = free.len();
+    let (mut m, mut rhs) = (vec![0.0f64; size * size], vec![[0.0f64; 2]; size]);
+    for row in &rows {
+        for (&i, &li) in row {
+            let Some(&fi) = index.get(&i) else { continue };
+            for (&j, &lj) in row {
+                match (index.get(&j), known.get(&(j as u32))) {
+                    (Some(&fj), _) => m[fi * size + fj] += li * lj,
+                    (None, Some(value)) => {
+                        rhs[fi][0] -= li * lj * f64::from(value.x);
+                        rhs[fi][1] -= li * lj * f64::from(value.y);
+                    }
+                    (None, None) => {}
                 }
-                for (i, &s) in sites.iter().enumerate() {
-                    let k = kernel(q, s);
-                    out[0] += solution[i][0] * k;
-                    out[1] += solution[i][1] * k;
-                }
-                Vec2::new(out[0] as f32, out[1] as f32)
-            })
-            .collect(),
-    )
+            }
+        }
+    }
+    let spread = if size == 0 { Some(Vec::new()) } else { solve_dense(&mut m, &mut rhs, size) };
+    (0..n)
+        .map(|v| match (known.get(&(v as u32)), index.get(&v)) {
+            (Some(&value), _) => Some(value),
+            (None, Some(&k)) => spread.as_ref().map(|x| Vec2::new(x[k][0] as f32, x[k][1] as f32)),
+            (None, None) => None,
+        })
+        .collect()
 }
 
 /// Solves `m x = rhs` (`size × size`, row-major; `C` right-hand sides) by Gaussian elimination
