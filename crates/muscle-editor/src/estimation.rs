@@ -160,7 +160,8 @@ pub const NEUTRAL_POINTS_FILE: &str = "neutral.csv";
 pub enum SequenceSource {
     /// A folder `estimate` wrote.
     ResultFolder(PathBuf),
-    /// A folder of frames, or a video, with markers.
+    /// A folder of frames, or a video, with markers, or with neither markers nor a neutral
+    /// points file: then MediaPipe's landmarks are found in every frame, as `estimate` does.
     Frames(PathBuf),
     /// A folder of frames, or a video, without markers: the neutral frame's points are in
     /// `neutral` (the folder's [`NEUTRAL_POINTS_FILE`], or `VIDEO_STEM.neutral.csv` beside a
@@ -223,7 +224,11 @@ pub fn open_sequence(
     };
     let (input, neutral_frame, image_paths) = match SequenceSource::of(path)? {
         SequenceSource::ResultFolder(folder) => return read_result_folder(model, &folder, name),
-        SequenceSource::Frames(frames) => frames_input(&frames)?,
+        SequenceSource::Frames(frames) => {
+            // Frames whose neutral frame shows no markers: the face's landmarks.
+            read.landmarks_if_no_markers = Some(landmarks::TrackerParams::default());
+            frames_input(&frames)?
+        }
         SequenceSource::Markerless { frames, neutral } => {
             let limits = ReadLimits::new(model.face.tissue.surface_count());
             read.flow_neutral_points = Some(tracks::read_neutral_points(&neutral, 0, limits)?);

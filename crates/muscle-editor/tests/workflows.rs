@@ -2,7 +2,8 @@
 //! photograph pair rendered by the project from a known muscle vector is estimated and the
 //! sliders land near the truth; pins fit the face to a photograph by hand; a sequence of
 //! marker frames opens on the timeline, plays, scrubs, keeps a frame's edit, exports its
-//! curves and its animation; and the main screens match their snapshots.
+//! curves and its animation; frames without markers open by their landmarks; and the main
+//! screens match their snapshots.
 
 mod common;
 
@@ -343,6 +344,26 @@ fn a_result_folder_of_estimate_opens_with_its_curves() {
         assert_eq!(&frame.estimated, vector.as_ref().unwrap());
         assert!(matches!(frame.reference.fit, Fit::Recorded(_)));
         assert!(!frame.reference.measured_px.is_empty());
+    }
+}
+
+#[test]
+fn frames_without_markers_or_neutral_points_open_by_the_faces_landmarks() {
+    // Four frames of a real video (py-feat's `single_face.mp4`, cropped), no markers on the
+    // face and no `neutral.csv`: the sequence is estimated from MediaPipe's landmarks, as
+    // `estimate` estimates it.
+    let frames = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../landmarks/tests/fixtures/single_face");
+    let dialog = ScriptedDialog::default();
+    let mut harness = editor(&dialog);
+    open_file(&mut harness, &dialog, "Open sequence", &frames);
+    wait_until_done(&mut harness);
+    let state = harness.state().state();
+    let timeline = state.timeline.as_ref().unwrap_or_else(|| panic!("on the timeline; message {:?}", state.message));
+    assert_eq!(timeline.frames.len(), 4);
+    assert!(timeline.markers.is_none(), "no marker matching to show");
+    for frame in &timeline.frames {
+        assert_eq!(frame.reference.measured_px.len(), 468, "frame {}: every landmark measured", frame.frame);
+        assert!(frame.image_path.is_some(), "frame {} shows its image", frame.frame);
     }
 }
 
