@@ -23,6 +23,7 @@ Not run by the tests; the fixture it writes is what they check.
 import argparse
 import csv
 import os
+import shutil
 import sys
 import time
 
@@ -133,6 +134,8 @@ def compare(args):
     if not (args.ours_static and args.ours_tracked):
         sys.exit("give OURS_STATIC.csv and OURS_TRACKED.csv, or --run")
     ours_static, ours_tracked = read_tracks(args.ours_static), read_tracks(args.ours_tracked)
+    if args.run:
+        shutil.rmtree(out)
     print(f"{len(images)} frames of {args.frames}")
     print("| pair | mean px | frames in common |")
     print("|---|---|---|")

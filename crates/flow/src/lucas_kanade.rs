@@ -69,8 +69,8 @@ pub struct LucasKanade {
     /// point (0: every pixel alike), so the skin's motion at the point counts more than at the
     /// window's edge, where an expression deforms it away from a shift. Measured as above,
     /// with r = 6 at the finest level and four levels back in the check: shares 0, 0.35, 0.5,
-    /// 0.6 gave points kept 0.68, 0.59, 0.63, 0.64 px from the truth, 12.7, 16.2, 12.0, 11.3 % left out, the regenerated face
-    /// 2.33, 2.28, 2.22, 2.23 px; on the point-frames that DIS medium also kept, 0.654, 0.561,
+    /// 0.6 gave points kept 0.68, 0.59, 0.63, 0.64 px from the truth, 12.7, 16.2, 12.0, 11.3 %
+    /// left out, the regenerated face 2.33, 2.28, 2.22, 2.23 px; on the point-frames that DIS medium also kept, 0.654, 0.561,
     /// 0.601, 0.615 px against its 0.635, 0.599, 0.634, 0.637. With r = 8, 0.4 and 0.5 gave
     /// 2.29 and 2.30 px, with r = 5 and 0.6 2.33 px.
     pub window_sigma_share: f32,

@@ -39,7 +39,7 @@ fn mean_distance(ours: &[[f32; 3]], theirs: &[[f32; 2]]) -> f32 {
 
 fn run(params: TrackerParams) -> Vec<Vec<[f32; 3]>> {
     let networks = std::sync::Arc::new(Networks::from_tflite(DETECTOR, LANDMARKER).unwrap());
-    let mut tracker = Tracker::new(networks.clone(), params);
+    let mut tracker = Tracker::new(networks, params);
     frames()
         .iter()
         .enumerate()

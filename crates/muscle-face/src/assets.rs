@@ -2,7 +2,8 @@
 //!
 //! The files a run needs by default (the face mesh, the tissue, muscle, preset, feature-point
 //! and camera files, the three networks, the shipped real landmark track and MediaPipe's face
-//! detector and landmark model) are compiled in, so a binary copied or installed anywhere (`cargo install --path .`) runs on its own. Set
+//! detector and landmark model) are compiled in, so a binary copied or installed anywhere
+//! (`cargo install --path .`) runs on its own. Set
 //! `MUSCLE_FACE_ASSETS` to a folder laid out like `assets/` to read them from there instead:
 //! an edited muscle layout, or networks that `train` wrote elsewhere. The commands that write
 //! assets (`train`, `feature_points`) write into that folder, or into `assets/` of the source

@@ -5,9 +5,9 @@
 //! An [`Estimation`] opens an input (image frames on disk, in memory or in a video, their
 //! points found as markers, followed by flow or as the face's landmarks; a tracks CSV, an
 //! OpenFace CSV, points in memory, the shipped landmark track), reads past the frames before
-//! the neutral one, fits the face to the neutral frame, and then hands out [`Event`]s in frame order: frames
-//! estimated [`EstimateParams::frames_per_batch`] at a time (their settles share the threads),
-//! and runs of frames that could not be estimated, with the reason.
+//! the neutral one, fits the face to the neutral frame, and then hands out [`Event`]s in frame
+//! order: frames estimated [`EstimateParams::frames_per_batch`] at a time (their settles share
+//! the threads), and runs of frames that could not be estimated, with the reason.
 
 pub mod folder;
 
@@ -699,7 +699,8 @@ impl Estimation {
     }
 
     /// Whether the frames' points are MediaPipe's landmarks found by the project
-    /// ([`ReadOptions::landmarks`]).
+    /// ([`ReadOptions::landmarks`], or [`ReadOptions::landmarks_if_no_markers`] once the
+    /// neutral frame showed no marker).
     pub fn finds_landmarks(&self) -> bool {
         matches!(&self.source, Source::Markers(source) if matches!(source.tracking, ImageTracking::Landmarks(_)))
     }
