@@ -415,6 +415,36 @@ fn openface_frames_that_failed_do_not_become_saturated_muscles() {
 }
 
 #[test]
+fn muscles_at_full_contraction_are_reported_as_muscles_csv_holds_them() {
+    let dir = scratch("full-contraction");
+    std::fs::write(dir.join("track.csv"), real_track(72, |_, l| Some(l.into()))).unwrap();
+    let (ok, _, stderr) = estimate_in(&dir, &["--tracks", "track.csv", "--out", "out"]);
+    assert!(ok, "{stderr}");
+    let muscles = std::fs::read_to_string(dir.join("out/muscles.csv")).unwrap();
+    let names: Vec<&str> = muscles.lines().next().unwrap().split(',').skip(1).collect();
+    let mut counts = vec![0u64; names.len()];
+    for row in muscles.lines().skip(1) {
+        for (count, value) in counts.iter_mut().zip(row.split(',').skip(1)) {
+            *count += u64::from(value.parse::<f32>().unwrap() >= muscle_face::pipeline::folder::FULL_CONTRACTION);
+        }
+    }
+    let expected: serde_json::Map<String, serde_json::Value> =
+        names.iter().zip(&counts).filter(|(_, n)| **n > 0).map(|(m, n)| (m.to_string(), (*n).into())).collect();
+    // The shipped smile goes further than the model's smile: the check is not empty.
+    assert!(!expected.is_empty(), "no muscle at full contraction in {muscles}");
+    assert_eq!(report(&dir.join("out"))["frames_at_full_contraction"], serde_json::Value::Object(expected));
+    let (most, frames) = expected_first(&names, &counts);
+    assert!(stderr.contains(&format!("{most} {frames}")), "the notice names {most}: {stderr}");
+}
+
+/// The muscle `counts` hold most often (the first of equals).
+fn expected_first<'a>(names: &[&'a str], counts: &[u64]) -> (&'a str, u64) {
+    let most = *counts.iter().max().unwrap();
+    let m = counts.iter().position(|&n| n == most).unwrap();
+    (names[m], most)
+}
+
+#[test]
 fn numeric_options_out_of_their_range_are_refused() {
     let dir = scratch("options");
     std::fs::write(dir.join("t.csv"), real_track(3, |_, l| Some(l.into()))).unwrap();

@@ -61,3 +61,24 @@ fn a_frame_is_unreliable_when_it_follows_under_three_quarters_of_the_neutral_poi
     assert!(unreliable[1].1.contains("3.00 px") && unreliable[1].1.contains("median 0.60 px"), "{}", unreliable[1].1);
     assert!(muscle_face::pipeline::unreliable_frames(&[], 468).is_empty());
 }
+
+/// A contraction at its bound is where a face may move further than the model's muscles
+/// reach, so the report counts those frames per muscle and for the jaw.
+#[test]
+fn frames_at_full_contraction_are_counted_per_muscle_and_for_the_jaw_most_first() {
+    use muscle_face::pipeline::folder::{FULL_CONTRACTION, frames_at_full_contraction};
+    let face = muscle_face::default_face().unwrap();
+    let name = |m: usize| face.layout.muscles[m].name.clone();
+    let mut a = face::MuscleVector::neutral(&face.layout);
+    a.contractions[3] = 1.0;
+    a.jaw = FULL_CONTRACTION;
+    let mut b = a.clone();
+    b.contractions[3] = 0.98;
+    b.contractions[5] = 1.0;
+    b.jaw = 1.0;
+    let mut c = b.clone();
+    c.contractions[3] = 0.0;
+    let full = frames_at_full_contraction(&face, [&a, &b, &c]);
+    assert_eq!(full, vec![("jaw".to_string(), 3), (name(5), 2), (name(3), 1)]);
+    assert!(frames_at_full_contraction(&face, [&face::MuscleVector::neutral(&face.layout)]).is_empty());
+}

@@ -510,6 +510,17 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
             eprintln!("  … and {} more", summary.unreliable.len() - 5);
         }
     }
+    if !summary.at_full_contraction.is_empty() {
+        let listed: Vec<String> =
+            summary.at_full_contraction.iter().take(6).map(|(name, frames)| format!("{name} {frames}")).collect();
+        let more = summary.at_full_contraction.len().saturating_sub(6);
+        eprintln!(
+            "notice: muscles at full contraction, where the face may move further than the model reaches (frames of {}; report.json's frames_at_full_contraction): {}{}",
+            rows.len(),
+            listed.join(", "),
+            if more > 0 { format!(" and {more} more") } else { String::new() }
+        );
+    }
     println!(
         "{} frames in {:.2} s ({:.0} frames/s, backend {backend_name})",
         rows.len(),

@@ -57,6 +57,30 @@ pub struct FrameRow {
     pub solver_steps: u32,
 }
 
+/// A contraction (or jaw opening) this close to 1 counts as the model's full reach: the
+/// estimate is bounded there, so a face that moves further is regenerated short of it.
+pub const FULL_CONTRACTION: f32 = 0.99;
+
+/// Per muscle of `face`'s layout and the jaw (named as in `muscles.csv`), how many of
+/// `vectors` hold it at [`FULL_CONTRACTION`] or more: most first, ties in layout order, those
+/// that never reach it left out.
+pub fn frames_at_full_contraction<'a>(
+    face: &face::Face,
+    vectors: impl IntoIterator<Item = &'a face::MuscleVector>,
+) -> Vec<(String, usize)> {
+    let names: Vec<&str> = face.layout.muscles.iter().map(|m| m.name.as_str()).chain(["jaw"]).collect();
+    let mut counts = vec![0usize; names.len()];
+    for vector in vectors {
+        for (count, &c) in counts.iter_mut().zip(vector.contractions.iter().chain([&vector.jaw])) {
+            *count += usize::from(c >= FULL_CONTRACTION);
+        }
+    }
+    let mut full: Vec<(String, usize)> =
+        names.iter().zip(counts).filter(|(_, n)| *n > 0).map(|(name, n)| (name.to_string(), n)).collect();
+    full.sort_by_key(|(_, frames)| std::cmp::Reverse(*frames));
+    full
+}
+
 /// Frames that were not estimated, as runs of consecutive frames with one reason.
 #[derive(Clone, Debug, Default)]
 pub struct MissingFrames {
@@ -99,6 +123,8 @@ pub struct Summary {
     pub wrote_frames: bool,
     /// Whether `landmarks.csv` was written.
     pub wrote_landmarks: bool,
+    /// [`frames_at_full_contraction`] of the rows.
+    pub at_full_contraction: Vec<(String, usize)>,
 }
 
 /// The landmarks MediaPipe's models found in frames without markers, as tracks CSV.
@@ -115,6 +141,8 @@ struct Outputs {
     regenerated: OutputFile,
     muscle_columns: usize,
     missing_rows: MissingRows,
+    /// Every estimated frame's muscle vector, in order, for the report.
+    estimated_vectors: Vec<face::MuscleVector>,
 }
 
 impl Outputs {
@@ -133,6 +161,7 @@ impl Outputs {
 
 /// One frame's CSV rows, made before they are written.
 struct FrameOutput {
+    muscles: face::MuscleVector,
     muscles_row: String,
     aus_row: String,
     tracked_rows: String,
@@ -160,6 +189,7 @@ pub fn write_folder(
         regenerated: staging.create("regenerated.csv")?,
         muscle_columns: model.face.layout.muscles.len() + 1,
         missing_rows: options.missing_rows,
+        estimated_vectors: Vec::new(),
     };
     outputs.muscles.write_all(tracks::muscle_csv_header(&model.face).as_bytes())?;
     outputs.aus.write_all(outputs.au_map.csv_header().as_bytes())?;
@@ -230,6 +260,7 @@ pub fn write_folder(
     let followed: Vec<(usize, usize, f32)> =
         rows.iter().map(|r| (r.frame, r.points_followed, r.feature_error_px)).collect();
     let unreliable = super::unreliable_frames(&followed, fit.points);
+    let at_full_contraction = frames_at_full_contraction(&model.face, &outputs.estimated_vectors);
     let report = serde_json::json!({
         "schema": ESTIMATE_SCHEMA,
         "input": input_name,
@@ -272,6 +303,7 @@ pub fn write_folder(
         },
         "skipped_frames": estimation.skipped_frames(),
         "action_units": outputs.au_map.units.iter().map(|(unit, _)| unit.column).collect::<Vec<_>>(),
+        "frames_at_full_contraction": at_full_contraction.iter().map(|(name, n)| (name.clone(), serde_json::json!(n))).collect::<serde_json::Map<_, _>>(),
     });
     staging.write("report.json", serde_json::to_string_pretty(&report)?.as_bytes())?;
     stop(progress)?;
@@ -285,6 +317,7 @@ pub fn write_folder(
         frames_s,
         wrote_frames: painter.is_some(),
         wrote_landmarks: estimation.finds_landmarks(),
+        at_full_contraction,
     })
 }
 
@@ -314,6 +347,7 @@ fn write_estimated(
             let regenerated = (0u32..).zip(result.regenerated_px.iter().map(|p| p.map(|p| p.to_array())));
             let timestamp_s = points.frame as f64 / outputs.fps;
             let output = FrameOutput {
+                muscles: result.muscles.clone(),
                 muscles_row: tracks::muscle_csv_row(points.frame, &result.muscles),
                 aus_row: outputs.au_map.csv_row(points.frame, timestamp_s, Some(&result.muscles)),
                 tracked_rows: tracks::tracks_csv_rows(points.frame, tracked),
@@ -331,6 +365,7 @@ fn write_estimated(
         .collect::<Result<Vec<_>>>()?;
     for (output, row) in made {
         outputs.muscles.write_all(output.muscles_row.as_bytes())?;
+        outputs.estimated_vectors.push(output.muscles);
         outputs.aus.write_all(output.aus_row.as_bytes())?;
         outputs.tracked.write_all(output.tracked_rows.as_bytes())?;
         outputs.regenerated.write_all(output.regenerated_rows.as_bytes())?;
