@@ -115,8 +115,13 @@ fn a_bad_tracks_row_names_its_line_and_what_is_wrong() {
     assert!(error.contains("index 999"), "{error}");
     let error = tracks("frame,index,x,y\n0,1,NaN,20\n", None).unwrap_err();
     assert!(error.contains("finite"), "{error}");
-    let error = tracks("frame,index,x,y\n0,1,700,20\n", Some([640, 480])).unwrap_err();
+    // A quarter of the image beyond its edge is where a tracker puts a face leaving the frame;
+    // further is an error.
+    let error = tracks("frame,index,x,y\n0,1,801,20\n", Some([640, 480])).unwrap_err();
     assert!(error.contains("outside the 640×480 image"), "{error}");
+    let error = tracks("frame,index,x,y\n0,1,10,-121\n", Some([640, 480])).unwrap_err();
+    assert!(error.contains("outside the 640×480 image"), "{error}");
+    assert!(tracks("frame,index,x,y\n0,1,799,-119\n0,2,-159,599\n", Some([640, 480])).is_ok());
     let error = tracks("frame;index;x;y\n", None).unwrap_err();
     assert!(error.contains("header"), "{error}");
     let error = tracks("frame,index,x,y\n1,1,1,1\n0,1,1,1\n", None).unwrap_err();

@@ -21,6 +21,12 @@ pub const DEFAULT_MAX_GAP_FRAMES: usize = 300;
 /// and two thirds of one: a landmark tracker does not put a point there, a typo does.
 pub const OUTLIER_SPREADS: f32 = 8.0;
 
+/// With the image's size known, a point may lie this share of the image's width (height)
+/// beyond its left or right (top or bottom) edge: a landmark tracker places a face's points
+/// past the edge when the chin or a cheek leaves the frame (MediaPipe put the chin of py-feat's
+/// `WolfgangLanger_Pexels.mp4` 2 px below its 360 px frame). A point further out is an error.
+pub const IMAGE_MARGIN_SHARE: f32 = 0.25;
+
 /// Fewer points than this in a frame and the outlier test of [`OUTLIER_SPREADS`] is not made
 /// (such a frame is too sparse to be estimated anyway).
 pub const OUTLIER_MIN_POINTS: usize = 8;
@@ -57,8 +63,9 @@ pub struct TracksError {
 pub struct ReadLimits {
     /// Indices must be below this (the face mesh's vertex count).
     pub vertex_count: usize,
-    /// The source video's size (px), when known: points outside it are errors. Unknown, the
-    /// outlier test of [`OUTLIER_SPREADS`] is made instead.
+    /// The source video's size (px), when known: points outside it by more than
+    /// [`IMAGE_MARGIN_SHARE`] are errors. Unknown, the outlier test of [`OUTLIER_SPREADS`] is
+    /// made instead.
     pub image_size_px: Option<[u32; 2]>,
     /// The largest gap of frame numbers allowed between two frames (see
     /// [`DEFAULT_MAX_GAP_FRAMES`]).
@@ -81,10 +88,17 @@ impl ReadLimits {
                 "point ({x:e}, {y:e}) lies beyond ±{MAX_COORDINATE_PX:e} px, outside any camera image"
             ));
         }
+        let within = |v: f32, size: u32| {
+            let margin = IMAGE_MARGIN_SHARE * size as f32;
+            (-margin..=size as f32 + margin).contains(&v)
+        };
         if let Some([w, h]) = self.image_size_px
-            && (!(0.0..=w as f32).contains(&x) || !(0.0..=h as f32).contains(&y))
+            && (!within(x, w) || !within(y, h))
         {
-            return Some(format!("point ({x}, {y}) lies outside the {w}×{h} image"));
+            return Some(format!(
+                "point ({x}, {y}) lies outside the {w}×{h} image by more than {:.0} % of its size",
+                100.0 * IMAGE_MARGIN_SHARE
+            ));
         }
         None
     }
