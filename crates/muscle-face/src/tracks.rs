@@ -341,14 +341,19 @@ impl TracksReader {
     }
 }
 
+/// The muscle curves CSV's value columns: each muscle's name in layout order, then `jaw`.
+pub fn muscle_columns(face: &face::Face) -> impl Iterator<Item = &str> {
+    face.layout.muscles.iter().map(|m| m.name.as_str()).chain(["jaw"])
+}
+
 /// The muscle curves CSV header: `frame,<muscle name>,...,jaw`.
 pub fn muscle_csv_header(face: &face::Face) -> String {
     let mut header = String::from("frame");
-    for muscle in &face.layout.muscles {
+    for column in muscle_columns(face) {
         header.push(',');
-        header.push_str(&muscle.name);
+        header.push_str(column);
     }
-    header.push_str(",jaw\n");
+    header.push('\n');
     header
 }
 

@@ -68,7 +68,7 @@ pub fn frames_at_full_contraction<'a>(
     face: &face::Face,
     vectors: impl IntoIterator<Item = &'a face::MuscleVector>,
 ) -> Vec<(String, usize)> {
-    let names: Vec<&str> = face.layout.muscles.iter().map(|m| m.name.as_str()).chain(["jaw"]).collect();
+    let names: Vec<&str> = tracks::muscle_columns(face).collect();
     let mut counts = vec![0usize; names.len()];
     for vector in vectors {
         for (count, &c) in counts.iter_mut().zip(vector.contractions.iter().chain([&vector.jaw])) {
