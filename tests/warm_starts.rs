@@ -63,3 +63,74 @@ fn a_warm_start_carried_by_the_jaw_reaches_the_same_face_in_fewer_steps() {
     assert!(carried.max_relative_distance(&cold) < 1e-3, "{}", carried.max_relative_distance(&cold));
     assert!(carried_steps < left_steps, "carried {carried_steps} steps, left {left_steps}");
 }
+
+/// Zygomaticus major (both sides) at `value`, every other muscle relaxed.
+fn smile(face: &face::Face, value: f32) -> face::MuscleVector {
+    let mut v = face::MuscleVector::neutral(&face.layout);
+    for name in ["zygomaticus_major_left", "zygomaticus_major_right"] {
+        v.contractions[face.layout.index_of(name).expect("the default layout has it")] = value;
+    }
+    v
+}
+
+/// A slider dragged in steps of 0.02, as the Muscle Editor's settle thread settles it: each
+/// step predicted along the last reaches the face a start from rest reaches, its first
+/// residual is smaller than the carried state's, and the steps take fewer solver steps.
+#[test]
+fn a_slider_step_predicted_along_the_last_reaches_the_same_face_in_fewer_steps() {
+    let face = muscle_face::default_face().unwrap();
+    let mut solver = cpu(&face.tissue);
+    let (mut predicted, mut carried) = (face::WarmStart::at_rest(&face), face::WarmStart::at_rest(&face));
+    carried = carried.without_prediction();
+    let (mut predicted_steps, mut carried_steps) = (0, 0);
+    for k in 1..=6 {
+        let to = smile(&face, 0.02 * k as f32);
+        let drive = face.drive(&to);
+        let share = predicted.secant_share(&to);
+        assert!((share - if k == 1 { 0.0 } else { 1.0 }).abs() < 1e-4, "step {k}: share {share}");
+        assert_eq!(carried.secant_share(&to), 0.0);
+        let mut p = predicted.start(&face, &to, &drive);
+        let mut c = carried.start(&face, &to, &drive);
+        let p_report = solver.settle(&mut p, &drive).expect("settles from the predicted start");
+        let c_report = solver.settle(&mut c, &drive).expect("settles from the carried start");
+        if k > 1 {
+            let (p0, c0) = (p_report.residual_history_n[0], c_report.residual_history_n[0]);
+            assert!(p0 < 0.8 * c0, "step {k}: first residual {p0} N predicted, {c0} N carried");
+            predicted_steps += p_report.steps;
+            carried_steps += c_report.steps;
+        }
+        let mut cold = face.start_state(&drive);
+        solver.settle(&mut cold, &drive).expect("settles from rest");
+        assert!(p.max_relative_distance(&cold) < 1e-3, "step {k}: {}", p.max_relative_distance(&cold));
+        predicted.settled(to.clone(), &drive, p);
+        carried.settled(to, &drive, c);
+    }
+    assert!(predicted_steps < carried_steps, "predicted {predicted_steps} steps, carried {carried_steps}");
+}
+
+/// The prediction takes only the part of a change along the last one: another slider moved
+/// next starts from the carried state, a step back goes back along the line, and a jump far
+/// along it is not extrapolated beyond twice the last change.
+#[test]
+fn only_the_change_along_the_last_is_predicted_and_no_further_than_twice_it() {
+    let face = muscle_face::default_face().unwrap();
+    let mut warm = face::WarmStart::at_rest(&face);
+    for value in [0.1, 0.2] {
+        let to = smile(&face, value);
+        let drive = face.drive(&to);
+        let mut state = face.start_state(&drive);
+        cpu(&face.tissue).settle(&mut state, &drive).expect("settles from rest");
+        warm.settled(to, &drive, state);
+    }
+    let mut across = smile(&face, 0.2);
+    across.contractions[face.layout.index_of("corrugator_left").unwrap()] = 0.3;
+    assert_eq!(warm.secant_share(&across), 0.0);
+    let drive = face.drive(&across);
+    assert_eq!(
+        warm.start(&face, &across, &drive).positions_cm,
+        face.carried_state(warm.last_state(), &face.drive(&smile(&face, 0.2)), &drive).positions_cm
+    );
+    assert!((warm.secant_share(&smile(&face, 0.15)) + 0.5).abs() < 1e-5);
+    assert_eq!(warm.secant_share(&smile(&face, 1.0)), face::warm_start::MAX_SECANT_SHARE);
+    assert_eq!(warm.clone().without_prediction().secant_share(&smile(&face, 0.3)), 0.0);
+}

@@ -23,6 +23,7 @@ pub mod presets;
 pub mod response;
 pub mod spec;
 pub mod topology;
+pub mod warm_start;
 
 pub use feature_points::{FeaturePoint, FeaturePoints, FeaturePointsError, ReferencePoints, SelectionReport};
 pub use jaw::Jaw;
@@ -31,6 +32,7 @@ pub use openings::cut_openings;
 pub use presets::{Preset, PresetError, PresetGroup, Presets};
 pub use response::LinearResponse;
 pub use spec::{LayoutError, LayoutProblem, LayoutSpec};
+pub use warm_start::WarmStart;
 
 use glam::Vec3;
 use std::sync::Arc;

@@ -8,11 +8,14 @@
 //! Rows:
 //! * **slider step → settled surface**: 50 steps of 0.02 of zygomaticus major (both sides),
 //!   each sent to the settle thread and waited for, the time from the request to the
-//!   settled positions arriving on the requesting thread; the solver warm-starts from the
-//!   step before, as in the editor.
+//!   settled positions arriving on the requesting thread;
 //! * **continuous drag at 60 Hz → settled surface**: a request every 16.7 ms for 3 s (the
 //!   slider sweeping 0 → 1 → 0), each reply timed from when the request it answers was sent;
 //!   requests that a newer one overtook are dropped by the thread, as in the editor.
+//!
+//!   Both with each of two warm starts, twice each and alternating: *carried* (the last
+//!   settled state carried by the jaw) and *predicted* (the editor's, [`face::WarmStart`]:
+//!   moved on along the last change as far as the new value goes).
 //! * **view mesh**: building the shapes of one frame of the view (projection, shading, depth
 //!   sort) at 1000 × 900 px, shaded alone and with every overlay.
 //! * **whole frame, egui_kittest + wgpu**: the whole editor laid out, tessellated and
@@ -55,38 +58,61 @@ fn main() -> anyhow::Result<()> {
         v
     };
 
-    let mut worker = SettleWorker::spawn(setup.model.face.clone(), backend, || {});
-    let mut latencies_ms = Vec::new();
-    let mut steps = Vec::new();
-    for k in 1..=50 {
-        let started = Instant::now();
-        worker.request(vector_at(0.02 * k as f32));
-        match worker.wait_reply(REPLY_TIMEOUT) {
-            Some(Reply::Settled(settled)) => {
-                latencies_ms.push(started.elapsed().as_secs_f64() * 1e3);
-                steps.push(settled.steps as f64);
+    // Both warm starts in one run, each twice and alternating, since this machine's speed
+    // drifts: from the last settled state carried by the jaw, and the editor's, moved on
+    // along the last change.
+    let face = setup.model.face.clone();
+    let warm_starts = [("carried", true), ("predicted", false), ("carried", true), ("predicted", false)];
+    let mut runs: Vec<WarmStartRuns> = Vec::new();
+    for (name, carried_only) in warm_starts {
+        let warm = face::WarmStart::at_rest(&face);
+        let warm = if carried_only { warm.without_prediction() } else { warm };
+        let mut worker = SettleWorker::spawn_with(face.clone(), backend, warm, || {});
+        let run = match runs.iter().position(|r| r.name == name) {
+            Some(i) => &mut runs[i],
+            None => {
+                runs.push(WarmStartRuns { name, ..WarmStartRuns::default() });
+                runs.last_mut().expect("just pushed")
             }
-            other => anyhow::bail!("step {k}: no settled face: {other:?}"),
+        };
+        for k in 1..=50 {
+            let started = Instant::now();
+            worker.request(vector_at(0.02 * k as f32));
+            match worker.wait_reply(REPLY_TIMEOUT) {
+                Some(Reply::Settled(settled)) => {
+                    run.step_ms.push(started.elapsed().as_secs_f64() * 1e3);
+                    run.steps.push(settled.steps as f64);
+                }
+                other => anyhow::bail!("step {k}: no settled face: {other:?}"),
+            }
         }
+        run.drag_ms.extend(continuous_drag(&mut worker, &vector_at)?);
     }
-    rows.push(("slider step → settled surface, median".into(), format!("{:.1} ms", percentile(&latencies_ms, 0.5))));
-    rows.push(("slider step → settled surface, p95".into(), format!("{:.1} ms", percentile(&latencies_ms, 0.95))));
-    rows.push(("  solver steps per slider step, median".into(), format!("{:.0}", percentile(&steps, 0.5))));
-
-    let drag_ms = continuous_drag(&mut worker, &vector_at)?;
-    drop(worker);
-    rows.push((
-        "continuous drag at 60 Hz → settled surface, median".into(),
-        format!(
-            "{:.1} ms ({} of {DRAG_FRAMES} requests settled, the rest overtaken)",
-            percentile(&drag_ms, 0.5),
-            drag_ms.len()
-        ),
-    ));
-    rows.push((
-        "continuous drag at 60 Hz → settled surface, p95".into(),
-        format!("{:.1} ms", percentile(&drag_ms, 0.95)),
-    ));
+    for run in &runs {
+        let name = run.name;
+        rows.push((
+            format!("slider step → settled surface, {name}, median / p95"),
+            format!("{:.1} / {:.1} ms", percentile(&run.step_ms, 0.5), percentile(&run.step_ms, 0.95)),
+        ));
+        rows.push((
+            format!("  solver steps per slider step, {name}, median / mean"),
+            format!(
+                "{:.0} / {:.1}",
+                percentile(&run.steps, 0.5),
+                run.steps.iter().sum::<f64>() / run.steps.len() as f64
+            ),
+        ));
+        rows.push((
+            format!("continuous drag at 60 Hz → settled surface, {name}, median / p95"),
+            format!(
+                "{:.1} / {:.1} ms ({} of {} requests settled, the rest overtaken)",
+                percentile(&run.drag_ms, 0.5),
+                percentile(&run.drag_ms, 0.95),
+                run.drag_ms.len(),
+                2 * DRAG_FRAMES
+            ),
+        ));
+    }
 
     let geometry = FaceGeometry::new(&setup.model.face, &setup.model.features);
     let positions = setup.model.face.tissue.rest_positions_cm.clone();
@@ -125,6 +151,16 @@ fn main() -> anyhow::Result<()> {
         println!("| {name:width$} | {value} |");
     }
     Ok(())
+}
+
+/// What one warm start's runs measured: each slider step's latency (ms) and solver steps, and
+/// each settled drag request's latency (ms).
+#[derive(Default)]
+struct WarmStartRuns {
+    name: &'static str,
+    step_ms: Vec<f64>,
+    steps: Vec<f64>,
+    drag_ms: Vec<f64>,
 }
 
 /// Requests sent in the continuous drag: 3 s at 60 Hz.

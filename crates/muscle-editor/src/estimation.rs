@@ -349,8 +349,8 @@ fn read_result_folder(model: &Model, folder: &Path, name: String) -> Result<Time
     Ok(Timeline::new(name, EstimateParams::default().fps, frames, missing))
 }
 
-/// The skin of every frame of `muscles` settled in order, each from the last (cm, one
-/// position per surface vertex). Fails naming the frame that cannot be settled.
+/// The skin of every frame of `muscles` settled in order, each from the last ([`face::WarmStart`];
+/// cm, one position per surface vertex). Fails naming the frame that cannot be settled.
 pub fn settle_frames(
     face: &Arc<face::Face>,
     backend: gpu::Backend,
@@ -359,19 +359,18 @@ pub fn settle_frames(
 ) -> Result<Vec<Vec<[f32; 3]>>> {
     progress.start(Some(muscles.len()));
     let mut solver = tissue::Solver::new(face.tissue.clone(), backend);
-    let mut drive = face.drive(&MuscleVector::neutral(&face.layout));
-    let mut state = tissue::TissueState::at_rest(&face.tissue);
+    let mut warm = face::WarmStart::at_rest(face);
     let n = face.tissue.surface_count();
     let mut frames = Vec::with_capacity(muscles.len());
     for (i, vector) in muscles.iter().enumerate() {
         if progress.should_stop() {
             bail!("stopped");
         }
-        let next_drive = face.drive(vector);
-        let mut next = face.carried_state(&state, &drive, &next_drive);
-        solver.settle(&mut next, &next_drive).with_context(|| format!("frame {i} could not be settled"))?;
-        (state, drive) = (next, next_drive);
-        frames.push(state.positions_cm[..n].to_vec());
+        let drive = face.drive(vector);
+        let mut next = warm.start(face, vector, &drive);
+        solver.settle(&mut next, &drive).with_context(|| format!("frame {i} could not be settled"))?;
+        frames.push(next.positions_cm[..n].to_vec());
+        warm.settled(vector.clone(), &drive, next);
         progress.advance(1);
     }
     progress.finish();

@@ -4,17 +4,18 @@
 //! The UI [requests](SettleWorker::request) the latest muscle vector whenever it changes;
 //! the thread takes the newest request waiting and drops the older ones (a drag sends one a
 //! frame, faster than a solve can follow, and only where the slider is now matters), starts
-//! from its last state carried by the jaw ([`face::Face::carried_state`], so a small change
-//! settles in a few steps), settles, and sends back every node's position with the time the
-//! solve took. A solve that fails from the warm start is tried once more from the drive's
+//! from its last state carried by the jaw and moved on along its last change
+//! ([`face::WarmStart`]: a slider's next value is nearly where its last two point, so the
+//! settle starts near its end), settles, and sends back every node's position with the time
+//! the solve took. A solve that fails from the warm start is tried once more from the drive's
 //! rest targets ([`face::Face::start_state`]); if that fails too, the reply says why and the
 //! last settled state stays.
 
-use face::{Face, MuscleVector};
+use face::{Face, MuscleVector, WarmStart};
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
-use tissue::{Solver, TissueState};
+use tissue::Solver;
 
 /// A settled face.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,11 +74,23 @@ impl SettleWorker {
     /// Starts the thread for `face` on `backend`; `notify` is called after every reply is
     /// sent (the app passes `egui::Context::request_repaint`).
     pub fn spawn(face: std::sync::Arc<Face>, backend: gpu::Backend, notify: impl Fn() + Send + 'static) -> Self {
+        let warm = WarmStart::at_rest(&face);
+        Self::spawn_with(face, backend, warm, notify)
+    }
+
+    /// [`SettleWorker::spawn`] with the run's first warm start given (the benchmark compares
+    /// [`WarmStart::without_prediction`] with the default).
+    pub fn spawn_with(
+        face: std::sync::Arc<Face>,
+        backend: gpu::Backend,
+        warm: WarmStart,
+        notify: impl Fn() + Send + 'static,
+    ) -> Self {
         let (request_tx, request_rx) = mpsc::channel::<Request>();
         let (reply_tx, reply_rx) = mpsc::channel::<Reply>();
         let thread = std::thread::Builder::new()
             .name("settle".into())
-            .spawn(move || settle_loop(face, backend, request_rx, reply_tx, notify))
+            .spawn(move || settle_loop(face, backend, warm, request_rx, reply_tx, notify))
             .expect("the settle thread starts");
         Self { requests: Some(request_tx), replies: reply_rx, last_request: 0, thread: Some(thread) }
     }
@@ -127,20 +140,19 @@ impl Drop for SettleWorker {
 fn settle_loop(
     face: std::sync::Arc<Face>,
     backend: gpu::Backend,
+    mut warm: WarmStart,
     requests: Receiver<Request>,
     replies: Sender<Reply>,
     notify: impl Fn(),
 ) {
     let mut solver = Solver::new(face.tissue.clone(), backend);
-    let mut drive = face.drive(&MuscleVector::neutral(&face.layout));
-    let mut state = TissueState::at_rest(&face.tissue);
     while let Ok(mut request) = requests.recv() {
         while let Ok(newer) = requests.try_recv() {
             request = newer;
         }
         let next_drive = face.drive(&request.muscles);
         let started = Instant::now();
-        let mut next = face.carried_state(&state, &drive, &next_drive);
+        let mut next = warm.start(&face, &request.muscles, &next_drive);
         let result = solver.settle(&mut next, &next_drive).or_else(|_| {
             next = face.start_state(&next_drive);
             solver.settle(&mut next, &next_drive)
@@ -148,12 +160,12 @@ fn settle_loop(
         let solve_ms = started.elapsed().as_secs_f32() * 1e3;
         let reply = match result {
             Ok(report) => {
-                state = next;
-                drive = next_drive;
+                let positions_cm = next.positions_cm.clone();
+                warm.settled(request.muscles.clone(), &next_drive, next);
                 Reply::Settled(Settled {
                     request: request.id,
                     muscles: request.muscles,
-                    positions_cm: state.positions_cm.clone(),
+                    positions_cm,
                     solve_ms,
                     steps: report.steps,
                 })
