@@ -98,6 +98,13 @@ impl eframe::App for Driver {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.first_pass.lock().unwrap().get_or_insert_with(|| self.process_start.elapsed());
+        if ctx.current_pass_index() > 0 {
+            // The editor ran the pass again to show a face that settled in the first: the
+            // same frame, so nothing is sent or timed, but what it draws counts.
+            self.app.ui(ui);
+            self.note_drawn();
+            return;
+        }
         self.frame += 1;
         let now = Instant::now();
         if self.started.elapsed() < Duration::from_secs(2) {
@@ -127,13 +134,7 @@ impl eframe::App for Driver {
         }
         self.app.ui(ui);
         if scenario == Scenario::SliderMoving {
-            // The face this frame drew: the value it was settled for, and the ones before it,
-            // which it overtook, are done with.
-            let shown = self.app.shown_muscles().contractions[self.slider];
-            if let Some(k) = self.sent.iter().position(|(v, _)| *v == shown) {
-                self.drawn_last_frame = Some(self.sent[k].1);
-                self.sent.drain(..=k);
-            }
+            self.note_drawn();
         }
         if scenario != Scenario::Idle {
             ctx.request_repaint();
@@ -154,6 +155,18 @@ impl eframe::App for Driver {
             self.scenario += 1;
             self.scenario_started = None;
             ctx.request_repaint();
+        }
+    }
+}
+
+impl Driver {
+    /// The face this pass drew: the value it was settled for, and the ones before it, which
+    /// it overtook, are done with.
+    fn note_drawn(&mut self) {
+        let shown = self.app.shown_muscles().contractions[self.slider];
+        if let Some(k) = self.sent.iter().position(|(v, _)| *v == shown) {
+            self.drawn_last_frame = Some(self.sent[k].1);
+            self.sent.drain(..=k);
         }
     }
 }

@@ -66,6 +66,14 @@ struct PendingScreenshot {
 /// is not in it.
 const SCREENSHOT_DELAY_FRAMES: u8 = 2;
 
+/// The longest a pass waits for the settle of a change it sent (see
+/// `EditorApp::show_settled_now`), as a share of the time between the last two frames, and at
+/// most [`MAX_SAME_FRAME_WAIT`]: half a frame, so that the frame rate drops by at most a third
+/// while a change shows a frame sooner.
+pub const SAME_FRAME_WAIT_SHARE: f32 = 0.5;
+/// See [`SAME_FRAME_WAIT_SHARE`]: a change after a pause (a preset clicked) waits no longer.
+pub const MAX_SAME_FRAME_WAIT: std::time::Duration = std::time::Duration::from_millis(25);
+
 /// The editor.
 pub struct EditorApp {
     state: EditorState,
@@ -76,6 +84,8 @@ pub struct EditorApp {
     requested: MuscleVector,
     /// The last request the thread answered, settled or failed.
     answered: u64,
+    /// How long the last settle took (ms).
+    last_solve_ms: f32,
     worker_stopped: bool,
     status: Status,
     frame_clock: FrameClock,
@@ -118,6 +128,7 @@ impl EditorApp {
             shown,
             requested: neutral,
             answered: 0,
+            last_solve_ms: 0.0,
             worker_stopped: false,
             status,
             frame_clock: FrameClock::default(),
@@ -199,8 +210,12 @@ impl EditorApp {
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         self.receive_replies();
-        self.take_screenshot(&ctx);
-        self.frame_clock.tick(ctx.input(|i| i.time));
+        // A pass run again to show a face settled in the first (see `show_settled_now`) is
+        // the same frame: it is not counted, nor does it move a screenshot on.
+        if ctx.current_pass_index() == 0 {
+            self.take_screenshot(&ctx);
+            self.frame_clock.tick(ctx.input(|i| i.time));
+        }
         self.status.frames_per_s = self.frame_clock.frames_per_s().filter(|_| !self.status.hide_timings);
         self.status.settling = self.answered < self.worker.last_request();
 
@@ -285,6 +300,7 @@ impl EditorApp {
         for command in commands {
             self.apply(&ctx, command);
         }
+        self.show_settled_now(&ctx);
         let playing = self.state.timeline.as_ref().is_some_and(|t| t.playing);
         if self.screenshot.is_some() || self.status.settling || playing {
             ctx.request_repaint();
@@ -404,27 +420,54 @@ impl EditorApp {
     fn receive_replies(&mut self) {
         let (replies, stopped) = self.worker.replies();
         for reply in replies {
-            self.answered = self.answered.max(reply.request());
-            match reply {
-                Reply::Settled(settled) => {
-                    if !self.status.hide_timings {
-                        self.status.last_solve = Some((settled.solve_ms, settled.steps));
-                    }
-                    self.shown = Shown {
-                        request: settled.request,
-                        muscles: settled.muscles,
-                        positions_cm: settled.positions_cm,
-                    };
-                }
-                Reply::Failed { message, .. } => {
-                    self.state.message = Some(Message::error(format!("the face could not be settled: {message}")));
-                }
-            }
+            self.take_reply(reply);
         }
         if stopped && !self.worker_stopped {
             self.worker_stopped = true;
             self.state.message = Some(Message::error("the solver has stopped; save your work and restart the editor"));
         }
+    }
+
+    fn take_reply(&mut self, reply: Reply) {
+        self.answered = self.answered.max(reply.request());
+        match reply {
+            Reply::Settled(settled) => {
+                self.last_solve_ms = settled.solve_ms;
+                if !self.status.hide_timings {
+                    self.status.last_solve = Some((settled.solve_ms, settled.steps));
+                }
+                self.shown =
+                    Shown { request: settled.request, muscles: settled.muscles, positions_cm: settled.positions_cm };
+            }
+            Reply::Failed { message, .. } => {
+                self.state.message = Some(Message::error(format!("the face could not be settled: {message}")));
+            }
+        }
+    }
+
+    /// When the last request is not answered yet and the last settle took less than the
+    /// pass can wait ([`SAME_FRAME_WAIT_SHARE`] of the last frame's time, at most
+    /// [`MAX_SAME_FRAME_WAIT`]), waits for the answer that long and, when it comes, runs the
+    /// pass again (`request_discard`), so that the frame in which a slider moved shows the
+    /// face it moved to rather than the one before: on screen a change then takes one frame
+    /// instead of two. A settle slower than that is not waited for (every frame would wait in
+    /// vain), nor is one in a pass already run again.
+    fn show_settled_now(&mut self, ctx: &egui::Context) {
+        let last = self.worker.last_request();
+        let frame_s = ctx.input(|i| i.unstable_dt);
+        let wait =
+            MAX_SAME_FRAME_WAIT.min(std::time::Duration::from_secs_f32(SAME_FRAME_WAIT_SHARE * frame_s.max(0.0)));
+        let fits = self.last_solve_ms < wait.as_secs_f32() * 1e3;
+        if self.answered >= last || !fits || ctx.current_pass_index() > 0 || self.worker_stopped {
+            return;
+        }
+        let deadline = std::time::Instant::now() + wait;
+        while self.answered < last {
+            let Some(left) = deadline.checked_duration_since(std::time::Instant::now()) else { return };
+            let Some(reply) = self.worker.wait_reply(left) else { return };
+            self.take_reply(reply);
+        }
+        ctx.request_discard("show the face the change just settled to");
     }
 
     fn file_action(&mut self, ctx: &egui::Context, action: AppAction) {

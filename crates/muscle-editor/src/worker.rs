@@ -122,7 +122,8 @@ impl SettleWorker {
         }
     }
 
-    /// Waits up to `timeout` for the next reply (for benchmarks and tests, never the UI).
+    /// Waits up to `timeout` for the next reply (benchmarks and tests; the UI only as long as a
+    /// frame can spare, see `EditorApp::show_settled_now`).
     pub fn wait_reply(&self, timeout: Duration) -> Option<Reply> {
         self.replies.recv_timeout(timeout).ok()
     }
