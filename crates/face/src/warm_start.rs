@@ -5,8 +5,9 @@
 //!
 //! A settle's steps go with the logarithm of how far its start is from its equilibrium, and a
 //! slider's next value is nearly where the line through its last two would put it, so the
-//! settle starts nearer: on a slider's steps of 0.02 the first residual is 2 to 6 times
-//! smaller. Only the part of the change along the last change is predicted; a change across
+//! settle starts nearer: over zygomaticus major's steps of 0.02 from 0.04 to 0.24 the first
+//! residual is about a third of the carried state's (0.0061 against 0.018 N at the median;
+//! 1.1 to 5.5 times smaller). Only the part of the change along the last change is predicted; a change across
 //! it (another slider) starts from the carried state as before. Tried and not kept: a
 //! quadratic through the last three states when their vectors lie on one line, whose first
 //! residuals were no smaller (the states it mixes are settled only to the force tolerance,
