@@ -61,6 +61,12 @@ impl MuscleVector {
         Self { contractions: vec![0.0; layout.len()], jaw: 0.0 }
     }
 
+    /// Its values in the order of the muscle curves' columns: each contraction in layout
+    /// order, then the jaw.
+    pub fn values(&self) -> impl Iterator<Item = f32> + '_ {
+        self.contractions.iter().copied().chain([self.jaw])
+    }
+
     /// One muscle alone at `contraction`.
     pub fn single(layout: &MuscleLayout, muscle: usize, contraction: f32) -> Self {
         let mut v = Self::neutral(layout);

@@ -7,11 +7,11 @@
 //! slider's next value is nearly where the line through its last two would put it, so the
 //! settle starts nearer: over zygomaticus major's steps of 0.02 from 0.04 to 0.24 the first
 //! residual is about a third of the carried state's (0.0061 against 0.018 N at the median;
-//! 1.1 to 5.5 times smaller). Only the part of the change along the last change is predicted; a change across
-//! it (another slider) starts from the carried state as before. Tried and not kept: a
-//! quadratic through the last three states when their vectors lie on one line, whose first
-//! residuals were no smaller (the states it mixes are settled only to the force tolerance,
-//! and it weighs them 3, −3 and 1).
+//! 1.1 to 5.5 times smaller). Only the part of the change along the last change is
+//! predicted; a change across it (another slider) starts from the carried state as before.
+//! Tried and not kept: a quadratic through the last three states when their vectors lie on
+//! one line, whose first residuals were no smaller (the states it mixes are settled only to
+//! the force tolerance, and it weighs them 3, −3 and 1).
 
 use crate::{Face, MuscleVector};
 use glam::Vec3;
@@ -64,14 +64,15 @@ impl WarmStart {
     /// [`MAX_SECANT_SHARE`]; 0 without a last change or without the prediction.
     pub fn secant_share(&self, to: &MuscleVector) -> f32 {
         let Some(before) = &self.before else { return 0.0 };
-        let last = values(&self.last.muscles);
-        let old: Vec<f32> = last.iter().zip(values(&before.muscles)).map(|(a, b)| a - b).collect();
-        let new: Vec<f32> = values(to).iter().zip(&last).map(|(a, b)| a - b).collect();
-        let old_squared: f32 = old.iter().map(|d| d * d).sum();
+        let (mut along, mut old_squared) = (0.0f32, 0.0f32);
+        for ((last, before), to) in self.last.muscles.values().zip(before.muscles.values()).zip(to.values()) {
+            let old = last - before;
+            along += old * (to - last);
+            old_squared += old * old;
+        }
         if old_squared <= f32::EPSILON {
             return 0.0;
         }
-        let along: f32 = old.iter().zip(&new).map(|(a, b)| a * b).sum();
         (along / old_squared).clamp(-self.max_secant_share, self.max_secant_share)
     }
 
@@ -98,9 +99,4 @@ impl WarmStart {
         let next = Settled { muscles, drive: drive.clone(), state };
         self.before = Some(std::mem::replace(&mut self.last, next));
     }
-}
-
-/// A muscle vector's values: contractions, then the jaw.
-fn values(m: &MuscleVector) -> Vec<f32> {
-    m.contractions.iter().copied().chain([m.jaw]).collect()
 }

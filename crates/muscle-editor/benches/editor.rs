@@ -62,33 +62,28 @@ fn main() -> anyhow::Result<()> {
     // drifts: from the last settled state carried by the jaw, and the editor's, moved on
     // along the last change.
     let face = setup.model.face.clone();
-    let warm_starts = [("carried", true), ("predicted", false), ("carried", true), ("predicted", false)];
-    let mut runs: Vec<WarmStartRuns> = Vec::new();
-    for (name, carried_only) in warm_starts {
-        let warm = face::WarmStart::at_rest(&face);
-        let warm = if carried_only { warm.without_prediction() } else { warm };
-        let mut worker = SettleWorker::spawn_with(face.clone(), backend, warm, || {});
-        let run = match runs.iter().position(|r| r.name == name) {
-            Some(i) => &mut runs[i],
-            None => {
-                runs.push(WarmStartRuns { name, ..WarmStartRuns::default() });
-                runs.last_mut().expect("just pushed")
-            }
-        };
-        for k in 1..=50 {
-            let started = Instant::now();
-            worker.request(vector_at(0.02 * k as f32));
-            match worker.wait_reply(REPLY_TIMEOUT) {
-                Some(Reply::Settled(settled)) => {
-                    run.step_ms.push(started.elapsed().as_secs_f64() * 1e3);
-                    run.steps.push(settled.steps as f64);
+    let mut runs = [("carried", true), ("predicted", false)]
+        .map(|(name, carried_only)| (carried_only, WarmStartRuns { name, ..WarmStartRuns::default() }));
+    for _round in 0..2 {
+        for (carried_only, run) in &mut runs {
+            let warm = face::WarmStart::at_rest(&face);
+            let warm = if *carried_only { warm.without_prediction() } else { warm };
+            let mut worker = SettleWorker::spawn_with(face.clone(), backend, warm, || {});
+            for k in 1..=50 {
+                let started = Instant::now();
+                worker.request(vector_at(0.02 * k as f32));
+                match worker.wait_reply(REPLY_TIMEOUT) {
+                    Some(Reply::Settled(settled)) => {
+                        run.step_ms.push(started.elapsed().as_secs_f64() * 1e3);
+                        run.steps.push(settled.steps as f64);
+                    }
+                    other => anyhow::bail!("step {k}: no settled face: {other:?}"),
                 }
-                other => anyhow::bail!("step {k}: no settled face: {other:?}"),
             }
+            run.drag_ms.extend(continuous_drag(&mut worker, &vector_at)?);
         }
-        run.drag_ms.extend(continuous_drag(&mut worker, &vector_at)?);
     }
-    for run in &runs {
+    for (_, run) in &runs {
         let name = run.name;
         rows.push((
             format!("slider step → settled surface, {name}, median / p95"),

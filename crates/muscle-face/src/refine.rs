@@ -54,7 +54,7 @@ impl Default for RefineParams {
 
 /// A muscle vector as the refinement's variables: contractions, then the jaw, clamped.
 fn pack(m: &MuscleVector) -> Vec<f32> {
-    m.contractions.iter().chain([&m.jaw]).map(|c| c.clamp(0.0, 1.0)).collect()
+    m.values().map(|c| c.clamp(0.0, 1.0)).collect()
 }
 
 /// The change of the variables from `from` to `to`.

@@ -360,7 +360,7 @@ pub fn muscle_csv_header(face: &face::Face) -> String {
 /// One row of the muscle curves CSV.
 pub fn muscle_csv_row(frame: usize, muscles: &face::MuscleVector) -> String {
     let mut row = frame.to_string();
-    for &c in muscles.contractions.iter().chain([&muscles.jaw]) {
+    for c in muscles.values() {
         row.push(',');
         push_fixed(&mut row, c, 6);
     }

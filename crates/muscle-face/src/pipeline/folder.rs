@@ -71,7 +71,7 @@ pub fn frames_at_full_contraction<'a>(
     let names: Vec<&str> = tracks::muscle_columns(face).collect();
     let mut counts = vec![0usize; names.len()];
     for vector in vectors {
-        for (count, &c) in counts.iter_mut().zip(vector.contractions.iter().chain([&vector.jaw])) {
+        for (count, c) in counts.iter_mut().zip(vector.values()) {
             *count += usize::from(c >= FULL_CONTRACTION);
         }
     }
