@@ -246,6 +246,7 @@ enum Engine {
 /// A CPU settle method other than the kernel's, with what it precomputed.
 enum CpuMethod {
     QuasiNewton(cpu::quasi_newton::RestStiffness),
+    TangentQuasiNewton,
     TwoLevel(cpu::two_level::CoarseSpace),
 }
 
@@ -268,6 +269,18 @@ pub enum SettleMethod {
     /// fails on AU18, and on frame 357 of a long real sequence (472 frames of MediaPipe
     /// landmarks: residual 4.6 N after 4,000 steps).
     TwoLevel,
+    /// Limited-memory BFGS as [`SettleMethod::QuasiNewton`], started from the exact inverse of
+    /// the stiffness at each settle's start (`RestStiffness::tangent` in `cpu/quasi_newton.rs`,
+    /// assembled and factored per settle). A candidate kept for its measurements
+    /// (`cargo run --release -p muscle-face --example sequence_settles -- MUSCLES.csv`):
+    /// warm-started from the last frame of a sequence, it settled 31 of the shipped smile's 72
+    /// frames (median 8 evaluations; the Jacobi steps' median over all 72: 100 steps) and 334
+    /// of 472 frames of a long real sequence (median 17; the Jacobi steps: 100), but every
+    /// settle factors the stiffness of the 2,808 free coordinates by the envelope Cholesky,
+    /// about 60 ms, four times the Jacobi steps' median settle (14 ms), and on strained frames
+    /// its steps stop lowering the energy or run out of evaluations. From rest it is
+    /// [`SettleMethod::QuasiNewton`].
+    TangentQuasiNewton,
 }
 
 /// Settles or advances batches of simulations of one tissue on one backend.
@@ -305,6 +318,7 @@ impl Solver {
                 SettleMethod::TwoLevel => {
                     Some(Box::new(CpuMethod::TwoLevel(cpu::two_level::CoarseSpace::new(&self.tissue)?)))
                 }
+                SettleMethod::TangentQuasiNewton => Some(Box::new(CpuMethod::TangentQuasiNewton)),
             };
         }
         Ok(self)
@@ -316,6 +330,7 @@ impl Solver {
             Engine::Cpu(_, Some(method)) => match **method {
                 CpuMethod::QuasiNewton(_) => SettleMethod::QuasiNewton,
                 CpuMethod::TwoLevel(_) => SettleMethod::TwoLevel,
+                CpuMethod::TangentQuasiNewton => SettleMethod::TangentQuasiNewton,
             },
             _ => SettleMethod::Jacobi,
         }
@@ -357,7 +372,8 @@ impl Solver {
         let Engine::Cpu(lanes, Some(method)) = &self.engine else { return self.settle_jacobi(states, drives) };
         let mut work = states.to_vec();
         let outcomes = match &**method {
-            CpuMethod::QuasiNewton(rest) => self.settle_quasi_newton(lanes, rest, &mut work, drives)?,
+            CpuMethod::QuasiNewton(rest) => self.settle_quasi_newton(lanes, Some(rest), &mut work, drives)?,
+            CpuMethod::TangentQuasiNewton => self.settle_quasi_newton(lanes, None, &mut work, drives)?,
             CpuMethod::TwoLevel(coarse) => self.settle_two_level(lanes, coarse, &mut work, drives)?,
         };
         let reports = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
@@ -463,12 +479,13 @@ impl Solver {
             .collect())
     }
 
-    /// Settles by the quasi-Newton method: per simulation its report or why it failed, the
-    /// settled states in `states`.
+    /// Settles by the quasi-Newton method, from `rest` or, when `None`, from each start's own
+    /// tangent stiffness: per simulation its report or why it failed, the settled states in
+    /// `states`.
     fn settle_quasi_newton(
         &self,
         lanes: &cpu::settle::Lanes,
-        rest: &cpu::quasi_newton::RestStiffness,
+        rest: Option<&cpu::quasi_newton::RestStiffness>,
         states: &mut [TissueState],
         drives: &[Drive],
     ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
@@ -476,6 +493,19 @@ impl Solver {
         let params = &tissue.params;
         self.settle_each(states, drives, params.relaxation, |b, uniforms, buffers| {
             let SimulationBuffers { displacements_cm: [displacements, _], steps_cm, loads, sums } = buffers;
+            let tangent;
+            let rest = match rest {
+                Some(rest) => rest,
+                None => {
+                    tangent = cpu::quasi_newton::RestStiffness::tangent(tissue, uniforms, loads, displacements)
+                        .map_err(|e| SolveError::Unstable {
+                            simulation: b,
+                            steps: 0,
+                            reason: format!("the start's stiffness: {e}"),
+                        })?;
+                    &tangent
+                }
+            };
             let outcome = cpu::quasi_newton::settle(
                 tissue,
                 lanes,

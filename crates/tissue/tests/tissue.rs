@@ -97,6 +97,25 @@ fn a_pull_settles_to_an_equilibrium_whose_residual_is_under_the_tolerance() {
     assert!(corner[0] > 0.0 && corner[1] > 0.0, "left corner moved {corner:?}");
 }
 
+/// Settles `drive` from each state by the Jacobi steps and by a candidate: the candidate reaches
+/// the tolerance in at most a fifth of the Jacobi steps' count.
+fn settles_in_a_fifth_of_the_jacobi_steps(
+    tissue: &Tissue,
+    (jacobi, a): (&mut Solver, &mut TissueState),
+    (candidate, b): (&mut Solver, &mut TissueState),
+    drive: &Drive,
+) {
+    let jacobi_report = jacobi.settle(a, drive).expect("settles");
+    let report = candidate.settle(b, drive).expect("settles");
+    assert!(report.max_residual_n <= tissue.params.force_tolerance_n);
+    assert!(
+        report.steps * 5 <= jacobi_report.steps,
+        "{} evaluations against {} steps",
+        report.steps,
+        jacobi_report.steps
+    );
+}
+
 #[test]
 fn the_quasi_newton_candidate_reaches_the_jacobi_equilibrium_and_says_when_it_cannot() {
     let tissue = face();
@@ -106,15 +125,7 @@ fn the_quasi_newton_candidate_reaches_the_jacobi_equilibrium_and_says_when_it_ca
     // The smile pull of 0.05 N strains the tissue little: the rest stiffness answers it well.
     let drive = smile_pull(&tissue, 0.05);
     let (mut a, mut b) = (TissueState::at_rest(&tissue), TissueState::at_rest(&tissue));
-    let jacobi_report = jacobi.settle(&mut a, &drive).expect("settles");
-    let report = quasi_newton.settle(&mut b, &drive).expect("settles");
-    assert!(report.max_residual_n <= tissue.params.force_tolerance_n);
-    assert!(
-        report.steps * 5 <= jacobi_report.steps,
-        "{} evaluations against {} steps",
-        report.steps,
-        jacobi_report.steps
-    );
+    settles_in_a_fifth_of_the_jacobi_steps(&tissue, (&mut jacobi, &mut a), (&mut quasi_newton, &mut b), &drive);
     let (largest, apart) = displacements_apart_cm(&tissue, &a, &b);
     assert!(apart < 3e-3 && largest > 0.05, "moved {largest} cm, {apart} cm apart");
     // Ten times the pull turns the tissue past what the rest stiffness knows: the settle
@@ -128,6 +139,23 @@ fn the_quasi_newton_candidate_reaches_the_jacobi_equilibrium_and_says_when_it_ca
             assert_eq!(state, TissueState::at_rest(&tissue));
         }
     }
+}
+
+#[test]
+fn the_tangent_candidate_settles_the_next_frame_from_the_last_in_a_fraction_of_the_jacobi_steps() {
+    let tissue = face();
+    let mut jacobi = cpu(&tissue);
+    let mut tangent = cpu(&tissue).with_method(SettleMethod::TangentQuasiNewton).expect("nothing to factor ahead");
+    assert_eq!(tangent.method(), SettleMethod::TangentQuasiNewton);
+    // The last frame: a strong smile pull, settled; the next pulls a little harder.
+    let mut last = TissueState::at_rest(&tissue);
+    jacobi.settle(&mut last, &smile_pull(&tissue, 0.4)).expect("settles");
+    let next = smile_pull(&tissue, 0.44);
+    let (mut a, mut b) = (last.clone(), last.clone());
+    settles_in_a_fifth_of_the_jacobi_steps(&tissue, (&mut jacobi, &mut a), (&mut tangent, &mut b), &next);
+    let (_, moved) = displacements_apart_cm(&tissue, &a, &last);
+    let (_, apart) = displacements_apart_cm(&tissue, &a, &b);
+    assert!(apart < 5e-4 && moved > 0.01, "moved {moved} cm, {apart} cm from the Jacobi steps' equilibrium");
 }
 
 #[test]

@@ -250,7 +250,7 @@ fn element_force(
     )
 }
 
-fn skull_height(
+pub(crate) fn skull_height(
     uniforms: &SettleUniforms,
     node_static: &[NodeStatic],
     displacements: &[[f32; 4]],
