@@ -93,7 +93,7 @@ impl TissueState {
 /// The outcome of a settle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SettleReport {
-    /// Steps taken.
+    /// Steps taken, over every attempt (a retried settle's failed attempts included).
     pub steps: u32,
     /// Largest net force on a free node at the end (N); below the tolerance.
     pub max_residual_n: f32,
@@ -217,6 +217,39 @@ fn residual_stalls(history: &[f32]) -> Option<String> {
     (best_recent > 0.8 * best_before).then(|| {
         format!(
             "the residual stalled at {best_recent:e} N (it was {best_before:e} N {STALL_WINDOW_CHECKS} checks before)"
+        )
+    })
+}
+
+/// A settle whose residual, at [`RISE_CHECKS_ABOVE`] or more of its last
+/// [`RISE_WINDOW_CHECKS`] checks, was above its start's, or above both [`RISE_FACTOR`] times
+/// the best it had reached before them and a [`RISE_FACTOR`]th of its start's, is not
+/// converging but swinging: the momentum feeds a node whose Jacobi scale its strain has made
+/// optimistic (the prisms' share of the scale is their rest stiffness, which a stretched prism
+/// exceeds). It is stopped and retried at once, as a stall is, rather than after the stall
+/// window's 32 checks. On a long real sequence (472 frames of MediaPipe landmarks) 23 settles
+/// swung so, between 0.1 and 9 N from their third check on, each wasting 775 to 1,075 steps
+/// before the stall window caught it; a converging settle's residual stays below its start's,
+/// and rises tenfold over its best only at a contact change, far below a tenth of its start.
+pub const RISE_WINDOW_CHECKS: usize = 4;
+/// See [`RISE_WINDOW_CHECKS`].
+pub const RISE_CHECKS_ABOVE: usize = 2;
+/// See [`RISE_WINDOW_CHECKS`].
+pub const RISE_FACTOR: f32 = 10.0;
+
+fn residual_rises(history: &[f32]) -> Option<String> {
+    if history.len() <= RISE_WINDOW_CHECKS {
+        return None;
+    }
+    let (before, recent) = history.split_at(history.len() - RISE_WINDOW_CHECKS);
+    let best = before.iter().copied().fold(f32::INFINITY, f32::min);
+    let start = history[0];
+    let threshold = (RISE_FACTOR * best).max(start / RISE_FACTOR).min(start);
+    let above = recent.iter().filter(|&&r| r > threshold).count();
+    let largest = recent.iter().copied().fold(0.0, f32::max);
+    (above >= RISE_CHECKS_ABOVE).then(|| {
+        format!(
+            "the residual swung from {best:e} N back up to {largest:e} N (above {threshold:e} N, its start's {start:e} N or {RISE_FACTOR} times its best, at {above} of the last {RISE_WINDOW_CHECKS} checks)"
         )
     })
 }
@@ -360,9 +393,10 @@ impl Solver {
     /// `params.force_tolerance_n`, checked every `params.check_interval_steps` steps. Each
     /// simulation stops at its own check, so a batch gives the same result as single runs.
     ///
-    /// A simulation that diverges, stalls (see [`STALL_WINDOW_CHECKS`]) or does not converge is
-    /// retried from its given state with half the relaxation and twice the step limit, up to
-    /// [`SETTLE_RETRIES`] times (large strains make the Jacobi scale optimistic); if it still
+    /// A simulation that diverges, swings (see [`RISE_WINDOW_CHECKS`]), stalls (see
+    /// [`STALL_WINDOW_CHECKS`]) or does not converge is retried from its given state with half
+    /// the relaxation and twice the step limit, up to [`SETTLE_RETRIES`] times (large strains
+    /// make the Jacobi scale optimistic); its report's steps count every attempt. If it still
     /// fails, the error names it and every state is left untouched.
     pub fn settle_batch(
         &mut self,
@@ -389,10 +423,17 @@ impl Solver {
         // slower retries must be given their whole step limit.
         let mut attempt = Attempt { relaxation: params.relaxation, max_steps: params.max_steps, stop_on_stall: true };
         let mut outcomes = self.run(&mut work, drives, Mode::Settle, None, attempt)?;
+        // Per simulation, the steps its failed attempts took.
+        let mut spent = vec![0u32; states.len()];
         for _ in 0..SETTLE_RETRIES {
             let failed: Vec<usize> = (0..outcomes.len()).filter(|&b| outcomes[b].is_err()).collect();
             if failed.is_empty() {
                 break;
+            }
+            for &b in &failed {
+                if let Err(SolveError::Unstable { steps, .. } | SolveError::NotConverged { steps, .. }) = &outcomes[b] {
+                    spent[b] += steps;
+                }
             }
             // Half the step needs about twice the steps.
             attempt = Attempt {
@@ -410,7 +451,10 @@ impl Solver {
                 outcomes[b] = outcome.map_err(|e| e.for_simulation(b));
             }
         }
-        let reports = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
+        let mut reports = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
+        for (report, spent) in reports.iter_mut().zip(spent) {
+            report.steps += spent;
+        }
         states.clone_from_slice(&work);
         Ok(reports)
     }
@@ -713,7 +757,7 @@ impl Solver {
                 residuals[b].push(report.max_residual_n);
                 if stop_on_stall
                     && report.max_residual_n > params.force_tolerance_n
-                    && let Some(reason) = residual_stalls(&residuals[b])
+                    && let Some(reason) = residual_rises(&residuals[b]).or_else(|| residual_stalls(&residuals[b]))
                 {
                     failures[b] = Some(SolveError::Unstable { simulation: b, steps: steps[b], reason });
                     done[b] = true;
@@ -826,5 +870,30 @@ fn initial_buffers(tissue: &Tissue, state: &TissueState, drive: &Drive) -> Simul
         steps_cm: state.steps_cm.iter().map(|p| [p[0], p[1], p[2], 0.0]).collect(),
         loads,
         sums: cpu::settle::NodeSums::new(tissue.node_count()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_converging_residual_never_rises_above_its_start() {
+        // AU17 settled from rest, every 25 steps (README).
+        let history = [9.1e-1, 5.8e-2, 5.7e-3, 2.1e-3, 1.3e-3, 6.6e-4, 3.4e-4, 1.7e-4, 8.8e-5];
+        for n in 1..=history.len() {
+            assert_eq!(residual_rises(&history[..n]), None, "after {n} checks");
+        }
+    }
+
+    #[test]
+    fn a_residual_swinging_far_above_its_best_is_caught_at_the_second_check_there() {
+        // A frame of a long real sequence whose settle from rest swung (its first checks).
+        let history = [6.0, 7.0, 1.0, 3.0, 2e-1, 1.0, 3.0, 3.0, 2.0];
+        assert_eq!(residual_rises(&history[..8]), None, "one check above ten times the best");
+        let reason = residual_rises(&history[..9]).expect("two of the last four above ten times the best");
+        assert!(reason.contains("2 of the last 4") && reason.contains("2e-1"), "{reason}");
+        // One excursion in four is not a swing.
+        assert_eq!(residual_rises(&[5e-1, 2e-1, 2e-2, 3e-1, 1e-2, 5e-3]), None);
     }
 }
