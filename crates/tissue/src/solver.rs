@@ -227,10 +227,11 @@ fn residual_stalls(history: &[f32]) -> Option<String> {
 /// converging but swinging: the momentum feeds a node whose Jacobi scale its strain has made
 /// optimistic (the prisms' share of the scale is their rest stiffness, which a stretched prism
 /// exceeds). It is stopped and retried at once, as a stall is, rather than after the stall
-/// window's 32 checks. On a long real sequence (472 frames of MediaPipe landmarks) 23 settles
-/// swung so, between 0.1 and 9 N from their third check on, each wasting 775 to 1,075 steps
-/// before the stall window caught it; a converging settle's residual stays below its start's,
-/// and rises tenfold over its best only at a contact change, far below a tenth of its start.
+/// window's 32 checks. On a long real sequence (472 frames of MediaPipe landmarks) 21 first
+/// attempts swung so, between 0.1 and 9 N from their third check on, and are now stopped after
+/// 100 or 200 steps where the stall window took 775 to 1,075; a converging settle's residual
+/// stays below its start's, and rises tenfold over its best only at a contact change, far below
+/// a tenth of its start.
 pub const RISE_WINDOW_CHECKS: usize = 4;
 /// See [`RISE_WINDOW_CHECKS`].
 pub const RISE_CHECKS_ABOVE: usize = 2;
