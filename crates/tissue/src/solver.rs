@@ -891,7 +891,9 @@ mod tests {
     fn a_residual_swinging_far_above_its_best_is_caught_at_the_second_check_there() {
         // A frame of a long real sequence whose settle from rest swung (its first checks).
         let history = [6.0, 7.0, 1.0, 3.0, 2e-1, 1.0, 3.0, 3.0, 2.0];
-        assert_eq!(residual_rises(&history[..8]), None, "one check above ten times the best");
+        // Eight checks: the best before the last four is 1 N, and none of them is above the
+        // start's 6 N.
+        assert_eq!(residual_rises(&history[..8]), None, "none above the start's residual yet");
         let reason = residual_rises(&history[..9]).expect("two of the last four above ten times the best");
         assert!(reason.contains("2 of the last 4") && reason.contains("2e-1"), "{reason}");
         // One excursion in four is not a swing.

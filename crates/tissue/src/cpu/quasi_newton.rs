@@ -12,7 +12,9 @@
 //! twin's (`settle.rs`: [`forces_and_energy`], [`project_out_of_skull`]), and the settle ends on
 //! the same residual test, so what it settles is an equilibrium of the same model.
 
-use super::settle::{Lanes, NodeSums, forces_and_energy, project_out_of_skull, skull_height};
+use super::settle::{
+    Lanes, NodeSums, forces_and_energy, project_out_of_skull, skull_height, spring_tension_and_tangent,
+};
 use crate::envelope::{Envelope, NotPositiveDefinite, reverse_cuthill_mckee};
 use crate::geometry::prism_volume;
 use crate::host::{CONTACT_TOLERANCE_CM, LAYER_SKULL, SettleUniforms};
@@ -26,8 +28,8 @@ pub const MEMORY: usize = 8;
 /// No node moves further in one step (cm): a longer step is shortened before the line search.
 pub const MAX_NODE_MOVE_CM: f64 = 0.5;
 /// The stiffness along the skull normal that [`RestStiffness::tangent`] gives a fascia node in
-/// contact (N/cm): measured on the shipped smile's muscle
-/// curves, it let 31 of 72 frames settle where 19 did without it.
+/// contact (N/cm): measured on the shipped smile's muscle curves, it let 31 of 72 frames settle
+/// where 19 did without it.
 pub const CONTACT_STIFFNESS_N_PER_CM: f64 = 1e3;
 /// Halvings of a step before the line search gives up.
 const MAX_HALVINGS: usize = 12;
@@ -152,7 +154,7 @@ impl RestStiffness {
             let d = position_of(b) - position_of(a);
             let length_cm = d.length();
             let n = d / length_cm;
-            let (tension_n, tangent_n_per_cm) = spring_law(s, length_cm - s.rest_length_cm);
+            let (tension_n, tangent_n_per_cm) = spring_tension_and_tangent(s, length_cm - s.rest_length_cm);
             let across = (tension_n / length_cm).max(0.0) as f64;
             let along = tangent_n_per_cm as f64 - across;
             add_outer(&mut k, a, a, along, n, n);
@@ -197,19 +199,6 @@ impl RestStiffness {
         for (node, &p) in self.position.iter().enumerate() {
             out[3 * node..3 * node + 3].copy_from_slice(&scratch[3 * p..3 * p + 3]);
         }
-    }
-}
-
-/// A biphasic spring's tension (N) and tangent stiffness (N/cm) at `delta_cm` beyond its rest
-/// length: the twin's law (`settle.rs`), for one spring in f32.
-fn spring_law(s: &crate::host::Spring, delta_cm: f32) -> (f32, f32) {
-    let knee_cm = s.strain_threshold * s.rest_length_cm;
-    let magnitude = delta_cm.abs();
-    if magnitude > knee_cm {
-        let tension = s.stiffness_n_per_cm * knee_cm + s.stiff_stiffness_n_per_cm * (magnitude - knee_cm);
-        (delta_cm.signum() * tension, s.stiff_stiffness_n_per_cm)
-    } else {
-        (s.stiffness_n_per_cm * delta_cm, s.stiffness_n_per_cm)
     }
 }
 

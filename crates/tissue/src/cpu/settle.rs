@@ -185,6 +185,18 @@ fn spring_tangent_stiffness(s: &SpringLaw, delta_cm: Vec4) -> Vec4 {
     Vec4::select(delta_cm.abs().cmpgt(s.knee_cm), s.stiff_stiffness_n_per_cm, s.stiffness_n_per_cm)
 }
 
+/// One spring's tension (N) and tangent stiffness (N/cm) at `delta_cm` beyond its rest length,
+/// by the lanes' law: for the CPU candidates that assemble a stiffness spring by spring.
+pub(crate) fn spring_tension_and_tangent(s: &Spring, delta_cm: f32) -> (f32, f32) {
+    let law = SpringLaw {
+        stiffness_n_per_cm: Vec4::splat(s.stiffness_n_per_cm),
+        stiff_stiffness_n_per_cm: Vec4::splat(s.stiff_stiffness_n_per_cm),
+        knee_cm: Vec4::splat(s.strain_threshold * s.rest_length_cm),
+    };
+    let delta_cm = Vec4::splat(delta_cm);
+    (spring_tension(&law, delta_cm).x, spring_tangent_stiffness(&law, delta_cm).x)
+}
+
 fn spring_energy(s: &SpringLaw, delta_cm: Vec4) -> Vec4 {
     let knee_cm = s.knee_cm;
     let magnitude = delta_cm.abs();
