@@ -229,9 +229,11 @@ fn residual_stalls(history: &[f32]) -> Option<String> {
 /// exceeds). It is stopped and retried at once, as a stall is, rather than after the stall
 /// window's 32 checks. On a long real sequence (472 frames of MediaPipe landmarks) 21 first
 /// attempts swung so, between 0.1 and 9 N from their third check on, and are now stopped after
-/// 100 or 200 steps where the stall window took 775 to 1,075; a converging settle's residual
-/// stays below its start's, and rises tenfold over its best only at a contact change, far below
-/// a tenth of its start.
+/// 100 or 200 steps where the stall window took 775 to 1,075, with `estimate`'s outputs byte
+/// for byte the same. It also stops some settles that would have converged through a passing
+/// rise: frame 48 of the shipped smile's muscle curves, settled in order from
+/// `face::WarmStart`, rose from 2.9e-3 N to 3.8e-2 N for two checks and took 575 steps with
+/// its retry where it had taken 225.
 pub const RISE_WINDOW_CHECKS: usize = 4;
 /// See [`RISE_WINDOW_CHECKS`].
 pub const RISE_CHECKS_ABOVE: usize = 2;
