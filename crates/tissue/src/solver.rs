@@ -309,8 +309,8 @@ pub enum SettleMethod {
     /// the stiffness at each settle's start (`RestStiffness::tangent` in `cpu/quasi_newton.rs`,
     /// assembled and factored per settle). A candidate kept for its measurements
     /// (`cargo run --release -p muscle-face --example sequence_settles -- MUSCLES.csv`):
-    /// warm-started from the last frame of a sequence, it settled 31 of the shipped smile's 72
-    /// frames (median 8 evaluations; the Jacobi steps' median over all 72: 100 steps) and 334
+    /// warm-started from the last frame of a sequence, it settled 32 of the shipped smile's 72
+    /// frames (median 9 evaluations; the Jacobi steps' median over all 72: 100 steps) and 339
     /// of 472 frames of a long real sequence (median 17; the Jacobi steps: 100), but every
     /// settle factors the stiffness of the 2,808 free coordinates by the envelope Cholesky,
     /// about 60 ms, four times the Jacobi steps' median settle (14 ms), and on strained frames

@@ -28,7 +28,7 @@ pub const MEMORY: usize = 8;
 /// No node moves further in one step (cm): a longer step is shortened before the line search.
 pub const MAX_NODE_MOVE_CM: f64 = 0.5;
 /// The stiffness along the skull normal that [`RestStiffness::tangent`] gives a fascia node in
-/// contact (N/cm): measured on the shipped smile's muscle curves, it let 31 of 72 frames settle
+/// contact (N/cm): measured on the shipped smile's muscle curves, it let 32 of 72 frames settle
 /// where 19 did without it.
 pub const CONTACT_STIFFNESS_N_PER_CM: f64 = 1e3;
 /// Halvings of a step before the line search gives up.
