@@ -4,8 +4,9 @@
 //! per frame the steps (force evaluations for the candidate), the time and how far apart the
 //! two equilibria lie; then a table of medians, means and maxima.
 //!
-//! `cargo run --release -p muscle-face --example sequence_settles -- MUSCLES.csv [--every N]`
-//! (`--every N`: print every N-th frame's line; default 1).
+//! `cargo run --release -p muscle-face --example sequence_settles -- MUSCLES.csv [--every N]
+//! [--residuals FRAME]` (`--every N`: print every N-th frame's line, default 1;
+//! `--residuals FRAME`: print each method's residual at each check of that frame's settle).
 
 use anyhow::{Context, Result, bail};
 use std::time::Instant;
@@ -55,14 +56,31 @@ fn main() -> Result<()> {
         Some(i) => args.get(i + 1).context("--every needs a number")?.parse().context("--every")?,
         None => 1,
     };
+    let residuals_of: Option<usize> = match args.iter().position(|a| a == "--residuals") {
+        Some(i) => Some(args.get(i + 1).context("--residuals needs a frame")?.parse().context("--residuals")?),
+        None => None,
+    };
+    let curve = |name: &str, history: &[f32]| {
+        let values: Vec<String> = history.iter().map(|r| format!("{r:.1e}")).collect();
+        println!("  {name} residuals (N): {}", values.join(", "));
+    };
     let face = std::sync::Arc::new(muscle_face::default_face()?);
     let names: Vec<String> = face.layout.muscles.iter().map(|m| m.name.clone()).collect();
     let rows = muscle_face::tracks::read_muscle_csv(path.as_ref(), &names)?;
     let mut jacobi = Solver::new(face.tissue.clone(), gpu::Backend::Cpu);
-    let mut tangent =
-        Solver::new(face.tissue.clone(), gpu::Backend::Cpu).with_method(SettleMethod::TangentQuasiNewton)?;
+    let mut candidates = Vec::new();
+    for (name, method) in [
+        ("tangent quasi-Newton", SettleMethod::TangentQuasiNewton),
+        ("Jacobi-scaled quasi-Newton", SettleMethod::JacobiQuasiNewton),
+    ] {
+        candidates.push((
+            name,
+            Solver::new(face.tissue.clone(), gpu::Backend::Cpu).with_method(method)?,
+            Column::new(),
+        ));
+    }
     let mut warm = face::WarmStart::at_rest(&face);
-    let (mut by_jacobi, mut by_tangent) = (Column::new(), Column::new());
+    let mut by_jacobi = Column::new();
     for (frame, vector) in rows.iter().filter_map(|(frame, v)| v.as_ref().map(|v| (*frame, v))) {
         let drive = face.drive(vector);
         let start = warm.start(&face, vector, &drive);
@@ -71,27 +89,34 @@ fn main() -> Result<()> {
         let report = jacobi.settle(&mut a, &drive).with_context(|| format!("frame {frame}: the Jacobi steps"))?;
         by_jacobi.ms.push(clock.elapsed().as_secs_f64() * 1e3);
         by_jacobi.steps.push(report.steps);
-        let mut b = start;
-        let clock = Instant::now();
-        let outcome = tangent.settle(&mut b, &drive);
-        let ms = clock.elapsed().as_secs_f64() * 1e3;
-        let line = match outcome {
-            Ok(r) => {
-                by_tangent.ms.push(ms);
-                by_tangent.steps.push(r.steps);
-                format!("{} evaluations, {ms:.1} ms, {:.1e} apart", r.steps, b.max_relative_distance(&a))
-            }
-            Err(e) => {
-                by_tangent.failed.push(frame);
-                format!("failed after {ms:.1} ms: {e}")
-            }
-        };
-        if by_jacobi.steps.len() % every == 0 {
-            println!(
-                "frame {frame}: Jacobi {} steps, {:.1} ms | tangent quasi-Newton {line}",
-                report.steps,
-                by_jacobi.ms.last().expect("pushed")
-            );
+        let mut line =
+            format!("frame {frame}: Jacobi {} steps, {:.1} ms", report.steps, by_jacobi.ms.last().expect("pushed"));
+        let show = residuals_of == Some(frame);
+        if show {
+            curve("Jacobi steps (a check every 25 steps)", &report.residual_history_n);
+        }
+        for (name, solver, column) in &mut candidates {
+            let mut b = start.clone();
+            let clock = Instant::now();
+            let outcome = solver.settle(&mut b, &drive);
+            let ms = clock.elapsed().as_secs_f64() * 1e3;
+            line += &match outcome {
+                Ok(r) => {
+                    if show {
+                        curve(&format!("{name} (one an accepted step)"), &r.residual_history_n);
+                    }
+                    column.ms.push(ms);
+                    column.steps.push(r.steps);
+                    format!(" | {name} {} evaluations, {ms:.1} ms, {:.1e} apart", r.steps, b.max_relative_distance(&a))
+                }
+                Err(e) => {
+                    column.failed.push(frame);
+                    format!(" | {name} failed after {ms:.1} ms: {e}")
+                }
+            };
+        }
+        if by_jacobi.steps.len().is_multiple_of(every) {
+            println!("{line}");
         }
         warm.settled(vector.clone(), &drive, a);
     }
@@ -99,6 +124,8 @@ fn main() -> Result<()> {
     println!("| method | frames settled | steps: median / mean / max | ms: median / mean / max | ms in all |");
     println!("|---|---|---|---|---|");
     println!("{}", by_jacobi.summary("Jacobi steps"));
-    println!("{}", by_tangent.summary("tangent quasi-Newton (evaluations)"));
+    for (name, _, column) in &candidates {
+        println!("{}", column.summary(&format!("{name} (evaluations)")));
+    }
     Ok(())
 }

@@ -31,6 +31,7 @@ pub use layered::{SpringLayer, StabilityError, Tissue};
 pub use mesh::{MeshError, SurfaceMesh};
 pub use params::{ParamsError, TissueParams};
 pub use solver::{
-    Drive, ENERGY_SLACK_N_CM, ENERGY_START_FRACTION, MAX_STEP_CM, RISE_CHECKS_ABOVE, RISE_FACTOR, RISE_WINDOW_CHECKS,
-    SETTLE_RETRIES, STALL_WINDOW_CHECKS, SettleMethod, SettleReport, SolveError, Solver, TissueState,
+    Drive, ENERGY_SLACK_N_CM, ENERGY_START_FRACTION, MAX_STEP_CM, RISE_CHECKS_ABOVE_BEST, RISE_CHECKS_ABOVE_START,
+    RISE_FACTOR, RISE_WINDOW_CHECKS, SETTLE_RETRIES, STALL_WINDOW_CHECKS, SettleMethod, SettleReport, SolveError,
+    Solver, TissueState,
 };

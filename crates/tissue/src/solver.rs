@@ -221,22 +221,25 @@ fn residual_stalls(history: &[f32]) -> Option<String> {
     })
 }
 
-/// A settle whose residual, at [`RISE_CHECKS_ABOVE`] or more of its last
-/// [`RISE_WINDOW_CHECKS`] checks, was above its start's, or above both [`RISE_FACTOR`] times
-/// the best it had reached before them and a [`RISE_FACTOR`]th of its start's, is not
-/// converging but swinging: the momentum feeds a node whose Jacobi scale its strain has made
-/// optimistic (the prisms' share of the scale is their rest stiffness, which a stretched prism
-/// exceeds). It is stopped and retried at once, as a stall is, rather than after the stall
-/// window's 32 checks. On a long real sequence (472 frames of MediaPipe landmarks) 21 first
-/// attempts swung so, between 0.1 and 9 N from their third check on, and are now stopped after
-/// 100 or 200 steps where the stall window took 775 to 1,075, with `estimate`'s outputs byte
-/// for byte the same. It also stops some settles that would have converged through a passing
-/// rise: frame 48 of the shipped smile's muscle curves, settled in order from
-/// `face::WarmStart`, rose from 2.9e-3 N to 3.8e-2 N for two checks and took 575 steps with
-/// its retry where it had taken 225.
+/// A settle whose residual, at [`RISE_CHECKS_ABOVE_START`] or more of its last
+/// [`RISE_WINDOW_CHECKS`] checks, was above its start's, or at [`RISE_CHECKS_ABOVE_BEST`] or
+/// more of them above both [`RISE_FACTOR`] times the best it had reached before them and a
+/// [`RISE_FACTOR`]th of its start's, is not converging but swinging: the momentum feeds a node
+/// whose Jacobi scale its strain has made optimistic (the prisms' share of the scale is their
+/// rest stiffness, which a stretched prism exceeds). It is stopped and retried at once, as a
+/// stall is, rather than after the stall window's 32 checks. On a long real sequence (472
+/// frames of MediaPipe landmarks) 21 first attempts swung so, between 0.1 and 9 N from their
+/// third check on, and are stopped after a few checks where the stall window took 775 to
+/// 1,075 steps, with `estimate`'s outputs byte for byte the same. A rise below the start's
+/// must last three checks of four: a settle can pass through two (frame 48 of the shipped
+/// smile's muscle curves, settled in order from `face::WarmStart`, rises from 2.9e-3 N to
+/// 3.8e-2 N for two checks and converges at 225 steps; stopped at the second, it took 575
+/// with its retry).
 pub const RISE_WINDOW_CHECKS: usize = 4;
 /// See [`RISE_WINDOW_CHECKS`].
-pub const RISE_CHECKS_ABOVE: usize = 2;
+pub const RISE_CHECKS_ABOVE_START: usize = 2;
+/// See [`RISE_WINDOW_CHECKS`].
+pub const RISE_CHECKS_ABOVE_BEST: usize = 3;
 /// See [`RISE_WINDOW_CHECKS`].
 pub const RISE_FACTOR: f32 = 10.0;
 
@@ -248,11 +251,12 @@ fn residual_rises(history: &[f32]) -> Option<String> {
     let best = before.iter().copied().fold(f32::INFINITY, f32::min);
     let start = history[0];
     let threshold = (RISE_FACTOR * best).max(start / RISE_FACTOR).min(start);
-    let above = recent.iter().filter(|&&r| r > threshold).count();
+    let above = |limit: f32| recent.iter().filter(|&&r| r > limit).count();
+    let (above_start, above_best) = (above(start), above(threshold));
     let largest = recent.iter().copied().fold(0.0, f32::max);
-    (above >= RISE_CHECKS_ABOVE).then(|| {
+    (above_start >= RISE_CHECKS_ABOVE_START || above_best >= RISE_CHECKS_ABOVE_BEST).then(|| {
         format!(
-            "the residual swung from {best:e} N back up to {largest:e} N (above {threshold:e} N, its start's {start:e} N or {RISE_FACTOR} times its best, at {above} of the last {RISE_WINDOW_CHECKS} checks)"
+            "the residual swung from {best:e} N back up to {largest:e} N (at {above_start} of the last {RISE_WINDOW_CHECKS} checks above its start's {start:e} N, at {above_best} above {threshold:e} N, {RISE_FACTOR} times its best or a {RISE_FACTOR}th of its start's)"
         )
     })
 }
@@ -283,7 +287,19 @@ enum Engine {
 enum CpuMethod {
     QuasiNewton(cpu::quasi_newton::RestStiffness),
     TangentQuasiNewton,
+    JacobiQuasiNewton,
     TwoLevel(cpu::two_level::CoarseSpace),
+}
+
+/// Where a quasi-Newton settle takes its first guess of the inverse stiffness from.
+#[derive(Clone, Copy)]
+enum Guess<'a> {
+    /// The tissue's rest stiffness, factored once.
+    Rest(&'a cpu::quasi_newton::RestStiffness),
+    /// The stiffness at each settle's start, factored per settle.
+    Tangent,
+    /// The Jacobi steps' per-node scale.
+    JacobiScale,
 }
 
 /// How the CPU backend settles. The GPU backend always takes the kernel's momentum-Jacobi
@@ -309,14 +325,25 @@ pub enum SettleMethod {
     /// the stiffness at each settle's start (`RestStiffness::tangent` in `cpu/quasi_newton.rs`,
     /// assembled and factored per settle). A candidate kept for its measurements
     /// (`cargo run --release -p muscle-face --example sequence_settles -- MUSCLES.csv`):
-    /// warm-started from the last frame of a sequence, it settled 32 of the shipped smile's 72
-    /// frames (median 9 evaluations; the Jacobi steps' median over all 72: 100 steps) and 339
+    /// warm-started from the last frame of a sequence, it settled 31 of the shipped smile's 72
+    /// frames (median 8 evaluations; the Jacobi steps' median over all 72: 100 steps) and 327
     /// of 472 frames of a long real sequence (median 17; the Jacobi steps: 100), but every
     /// settle factors the stiffness of the 2,808 free coordinates by the envelope Cholesky,
-    /// about 60 ms, four times the Jacobi steps' median settle (14 ms), and on strained frames
-    /// its steps stop lowering the energy or run out of evaluations. From rest it is
+    /// and its median frame took 25.6 ms where the Jacobi steps' took 4.9 ms (the smile; the
+    /// long sequence 29.4 against 5.2, one run), and on strained frames its steps stop
+    /// lowering the energy or run out of evaluations. From rest it is
     /// [`SettleMethod::QuasiNewton`].
     TangentQuasiNewton,
+    /// Limited-memory BFGS as [`SettleMethod::QuasiNewton`], its first guess of the inverse
+    /// stiffness the Jacobi steps' per-node scale at the last point (`FirstGuess::JacobiScale`
+    /// in `cpu/quasi_newton.rs`): nothing factored, a force evaluation costs about two Jacobi
+    /// steps. A candidate kept for its measurements (`sequence_settles`, as above): it settled
+    /// 56 of the shipped smile's 72 frames (median 91 evaluations against the Jacobi steps'
+    /// 100 steps, 8.9 ms against 4.9 ms) and 442 of the long sequence's 472 (median 74, 7.7 ms
+    /// against 5.2 ms); with 4 curvature pairs instead of 8 it settled 71 of the smile's, median
+    /// 98, 9.1 ms; with 16 or 32, 49 and 51. The per-node scale leaves it the Jacobi steps'
+    /// conditioning, which the curvature pairs of a few steps do not mend.
+    JacobiQuasiNewton,
 }
 
 /// Settles or advances batches of simulations of one tissue on one backend.
@@ -355,6 +382,7 @@ impl Solver {
                     Some(Box::new(CpuMethod::TwoLevel(cpu::two_level::CoarseSpace::new(&self.tissue)?)))
                 }
                 SettleMethod::TangentQuasiNewton => Some(Box::new(CpuMethod::TangentQuasiNewton)),
+                SettleMethod::JacobiQuasiNewton => Some(Box::new(CpuMethod::JacobiQuasiNewton)),
             };
         }
         Ok(self)
@@ -367,6 +395,7 @@ impl Solver {
                 CpuMethod::QuasiNewton(_) => SettleMethod::QuasiNewton,
                 CpuMethod::TwoLevel(_) => SettleMethod::TwoLevel,
                 CpuMethod::TangentQuasiNewton => SettleMethod::TangentQuasiNewton,
+                CpuMethod::JacobiQuasiNewton => SettleMethod::JacobiQuasiNewton,
             },
             _ => SettleMethod::Jacobi,
         }
@@ -409,8 +438,9 @@ impl Solver {
         let Engine::Cpu(lanes, Some(method)) = &self.engine else { return self.settle_jacobi(states, drives) };
         let mut work = states.to_vec();
         let outcomes = match &**method {
-            CpuMethod::QuasiNewton(rest) => self.settle_quasi_newton(lanes, Some(rest), &mut work, drives)?,
-            CpuMethod::TangentQuasiNewton => self.settle_quasi_newton(lanes, None, &mut work, drives)?,
+            CpuMethod::QuasiNewton(rest) => self.settle_quasi_newton(lanes, Guess::Rest(rest), &mut work, drives)?,
+            CpuMethod::TangentQuasiNewton => self.settle_quasi_newton(lanes, Guess::Tangent, &mut work, drives)?,
+            CpuMethod::JacobiQuasiNewton => self.settle_quasi_newton(lanes, Guess::JacobiScale, &mut work, drives)?,
             CpuMethod::TwoLevel(coarse) => self.settle_two_level(lanes, coarse, &mut work, drives)?,
         };
         let reports = outcomes.into_iter().collect::<Result<Vec<_>, _>>()?;
@@ -532,7 +562,7 @@ impl Solver {
     fn settle_quasi_newton(
         &self,
         lanes: &cpu::settle::Lanes,
-        rest: Option<&cpu::quasi_newton::RestStiffness>,
+        guess: Guess,
         states: &mut [TissueState],
         drives: &[Drive],
     ) -> Result<Vec<Result<SettleReport, SolveError>>, SolveError> {
@@ -541,22 +571,23 @@ impl Solver {
         self.settle_each(states, drives, params.relaxation, |b, uniforms, buffers| {
             let SimulationBuffers { displacements_cm: [displacements, _], steps_cm, loads, sums } = buffers;
             let tangent;
-            let rest = match rest {
-                Some(rest) => rest,
-                None => {
+            let first_guess = match guess {
+                Guess::Rest(rest) => cpu::quasi_newton::FirstGuess::Factored(rest),
+                Guess::Tangent => {
                     tangent = cpu::quasi_newton::RestStiffness::tangent(tissue, uniforms, loads, displacements)
                         .map_err(|e| SolveError::Unstable {
                             simulation: b,
                             steps: 0,
                             reason: format!("the start's stiffness: {e}"),
                         })?;
-                    &tangent
+                    cpu::quasi_newton::FirstGuess::Factored(&tangent)
                 }
+                Guess::JacobiScale => cpu::quasi_newton::FirstGuess::JacobiScale,
             };
             let outcome = cpu::quasi_newton::settle(
                 tissue,
                 lanes,
-                rest,
+                first_guess,
                 uniforms,
                 loads,
                 displacements,
@@ -890,15 +921,31 @@ mod tests {
     }
 
     #[test]
-    fn a_residual_swinging_far_above_its_best_is_caught_at_the_second_check_there() {
-        // A frame of a long real sequence whose settle from rest swung (its first checks).
-        let history = [6.0, 7.0, 1.0, 3.0, 2e-1, 1.0, 3.0, 3.0, 2.0];
-        // Eight checks: the best before the last four is 1 N, and none of them is above the
-        // start's 6 N.
+    fn a_residual_swinging_far_above_its_best_is_caught_at_the_third_check_there() {
+        // Frame 360 of a long real sequence, its muscle vector settled from rest: the first
+        // attempt's checks (crates/face/tests/swinging_settle.rs).
+        let history = [6.13, 6.62, 1.46, 3.12, 0.19, 1.42, 2.82, 2.67, 1.87, 2.66];
+        // Eight checks: the best before the last four is 1.46 N, and none of them is above the
+        // start's 6.13 N; at nine, two of the last four are above ten times the best, 0.19 N.
         assert_eq!(residual_rises(&history[..8]), None, "none above the start's residual yet");
-        let reason = residual_rises(&history[..9]).expect("two of the last four above ten times the best");
-        assert!(reason.contains("2 of the last 4") && reason.contains("2e-1"), "{reason}");
+        assert_eq!(residual_rises(&history[..9]), None, "two checks above ten times the best");
+        let reason = residual_rises(&history).expect("three of the last four above ten times the best");
+        assert!(reason.contains("at 3 above") && reason.contains("1.9e-1"), "{reason}");
         // One excursion in four is not a swing.
         assert_eq!(residual_rises(&[5e-1, 2e-1, 2e-2, 3e-1, 1e-2, 5e-3]), None);
+    }
+
+    #[test]
+    fn a_residual_that_rises_for_two_checks_below_its_start_is_left_to_converge() {
+        // Frame 48 of the shipped smile's muscle curves, settled in order from the last frame:
+        // it rises thirteenfold for two checks and converges at its ninth.
+        let history = [2.9e-1, 2.7e-2, 5.6e-3, 2.9e-3, 7.0e-3, 3.2e-2, 3.8e-2, 3.7e-3, 2.8e-4, 3.6e-5];
+        for n in 1..=history.len() {
+            assert_eq!(residual_rises(&history[..n]), None, "after {n} checks");
+        }
+        // Above its start at two checks of four, it is swinging.
+        let reason =
+            residual_rises(&[2.9e-1, 2.7e-2, 5.6e-3, 2.9e-3, 7.0e-3, 3.2e-1, 3.8e-1]).expect("above the start");
+        assert!(reason.contains("at 2 of the last 4 checks above its start"), "{reason}");
     }
 }

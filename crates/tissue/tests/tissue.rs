@@ -4,7 +4,9 @@
 mod common;
 
 use std::sync::Arc;
-use tissue::{Drive, Layer, SettleMethod, SolveError, Solver, SurfaceMesh, Tissue, TissueParams, TissueState};
+use tissue::{
+    Drive, Layer, SettleMethod, SettleReport, SolveError, Solver, SurfaceMesh, Tissue, TissueParams, TissueState,
+};
 
 fn canonical_mesh() -> SurfaceMesh {
     SurfaceMesh::load(&common::asset("mediapipe-face/canonical_face_model.obj")).expect("the canonical mesh loads")
@@ -141,21 +143,31 @@ fn the_quasi_newton_candidate_reaches_the_jacobi_equilibrium_and_says_when_it_ca
     }
 }
 
+/// Settles a next frame from the last (a strong smile pull, settled; the next pulls a little
+/// harder) by the Jacobi steps and by `candidate`: both reach the tolerance, at the same
+/// equilibrium. Their reports.
+fn settle_the_next_frame(tissue: &Arc<Tissue>, candidate: &mut Solver) -> (SettleReport, SettleReport) {
+    let mut jacobi = cpu(tissue);
+    let mut last = TissueState::at_rest(tissue);
+    jacobi.settle(&mut last, &smile_pull(tissue, 0.4)).expect("settles");
+    let next = smile_pull(tissue, 0.44);
+    let (mut a, mut b) = (last.clone(), last.clone());
+    let jacobi_report = jacobi.settle(&mut a, &next).expect("settles");
+    let report = candidate.settle(&mut b, &next).expect("settles");
+    assert!(report.max_residual_n <= tissue.params.force_tolerance_n);
+    let (_, moved) = displacements_apart_cm(tissue, &a, &last);
+    let (_, apart) = displacements_apart_cm(tissue, &a, &b);
+    assert!(apart < 5e-4 && moved > 0.01, "moved {moved} cm, {apart} cm from the Jacobi steps' equilibrium");
+    (jacobi_report, report)
+}
+
 #[test]
 fn the_tangent_candidate_settles_the_next_frame_from_the_last_in_a_fraction_of_the_jacobi_steps() {
     let tissue = face();
-    let mut jacobi = cpu(&tissue);
     let mut tangent = cpu(&tissue).with_method(SettleMethod::TangentQuasiNewton).expect("nothing to factor ahead");
     assert_eq!(tangent.method(), SettleMethod::TangentQuasiNewton);
-    // The last frame: a strong smile pull, settled; the next pulls a little harder.
-    let mut last = TissueState::at_rest(&tissue);
-    jacobi.settle(&mut last, &smile_pull(&tissue, 0.4)).expect("settles");
-    let next = smile_pull(&tissue, 0.44);
-    let (mut a, mut b) = (last.clone(), last.clone());
-    settles_in_a_fifth_of_the_jacobi_steps(&tissue, (&mut jacobi, &mut a), (&mut tangent, &mut b), &next);
-    let (_, moved) = displacements_apart_cm(&tissue, &a, &last);
-    let (_, apart) = displacements_apart_cm(&tissue, &a, &b);
-    assert!(apart < 5e-4 && moved > 0.01, "moved {moved} cm, {apart} cm from the Jacobi steps' equilibrium");
+    let (jacobi, report) = settle_the_next_frame(&tissue, &mut tangent);
+    assert!(report.steps * 5 <= jacobi.steps, "{} evaluations against {} steps", report.steps, jacobi.steps);
 }
 
 #[test]
@@ -170,6 +182,14 @@ fn the_two_level_candidate_reaches_the_jacobi_equilibrium() {
     assert!(report.max_residual_n <= tissue.params.force_tolerance_n);
     let (largest, apart) = displacements_apart_cm(&tissue, &a, &b);
     assert!(apart < 3e-3 && largest > 0.05, "moved {largest} cm, {apart} cm apart");
+}
+
+#[test]
+fn the_jacobi_scaled_candidate_reaches_the_jacobi_equilibrium_from_the_last_frame() {
+    let tissue = face();
+    let mut candidate = cpu(&tissue).with_method(SettleMethod::JacobiQuasiNewton).expect("nothing to factor");
+    assert_eq!(candidate.method(), SettleMethod::JacobiQuasiNewton);
+    settle_the_next_frame(&tissue, &mut candidate);
 }
 
 #[test]

@@ -11,6 +11,11 @@
 //! most presets stall or run out of evaluations. The forces, energy and skull contact are the
 //! twin's (`settle.rs`: [`forces_and_energy`], [`project_out_of_skull`]), and the settle ends on
 //! the same residual test, so what it settles is an equilibrium of the same model.
+//!
+//! The same L-BFGS runs from two other first guesses ([`FirstGuess`]): the stiffness at each
+//! settle's start, assembled and factored there ([`RestStiffness::tangent`]), and the Jacobi
+//! steps' own per-node scale, which factors nothing (the nonlinear counterpart of conjugate
+//! gradients with the kernel's preconditioner).
 
 use super::settle::{
     Lanes, NodeSums, forces_and_energy, project_out_of_skull, skull_height, spring_tension_and_tangent,
@@ -228,6 +233,17 @@ fn max_residual(forces: &[Vec3], free: usize) -> f32 {
     forces[..free].iter().map(|f| f.length()).fold(0.0, f32::max)
 }
 
+/// The first guess of the inverse stiffness that the memory's curvature pairs correct.
+#[derive(Clone, Copy, Debug)]
+pub enum FirstGuess<'a> {
+    /// A factored stiffness's exact inverse.
+    Factored(&'a RestStiffness),
+    /// Each node's Jacobi scale at the last point, the kernel's per-node stiffness (springs',
+    /// prisms' and restoration's), its inverse scaled by the last curvature pair's
+    /// `s·y / y·D⁻¹y` (by the relaxation before the first pair).
+    JacobiScale,
+}
+
 /// Settles one simulation from the displacements in `displacements` (every node; the skull's
 /// are held) until the largest net force on a free node is at most `tolerance_n`, or
 /// `max_evaluations` force evaluations are spent.
@@ -235,7 +251,7 @@ fn max_residual(forces: &[Vec3], free: usize) -> f32 {
 pub fn settle(
     tissue: &Tissue,
     lanes: &Lanes,
-    rest: &RestStiffness,
+    guess: FirstGuess,
     uniforms: &SettleUniforms,
     loads: &[[f32; 4]],
     displacements: &mut [[f32; 4]],
@@ -248,6 +264,10 @@ pub fn settle(
     let mut forces = vec![Vec3::ZERO; tissue.node_count()];
     project_out_of_skull(tissue, uniforms, loads, displacements);
     let (mut energy, finite) = forces_and_energy(tissue, lanes, uniforms, loads, displacements, sums, &mut forces);
+    let jacobi_scale =
+        |sums: &NodeSums| -> Vec<f64> { sums.force_and_stiffness[..free].iter().map(|s| s.w as f64).collect() };
+    let mut scale = jacobi_scale(sums);
+    let mut gamma = uniforms.relaxation as f64;
     let mut outcome = Outcome {
         evaluations: 1,
         residual_history_n: vec![max_residual(&forces, free)],
@@ -282,7 +302,15 @@ pub fn settle(
             q.iter_mut().zip(y).for_each(|(q, y)| *q -= a * y);
             alphas.push(a);
         }
-        rest.apply_inverse(&q, &mut direction, &mut scratch);
+        let apply_guess = |q: &[f64], direction: &mut [f64], scratch: &mut [f64]| match guess {
+            FirstGuess::Factored(rest) => rest.apply_inverse(q, direction, scratch),
+            FirstGuess::JacobiScale => {
+                for (k, (d, q)) in direction.iter_mut().zip(q).enumerate() {
+                    *d = gamma * q / scale[k / 3];
+                }
+            }
+        };
+        apply_guess(&q, &mut direction, &mut scratch);
         for ((s, y, rho), a) in memory.iter().zip(alphas.iter().rev()) {
             let b = rho * dot(y, &direction);
             direction.iter_mut().zip(s).for_each(|(d, s)| *d += (a - b) * s);
@@ -292,7 +320,7 @@ pub fn settle(
         if slope >= 0.0 {
             // The memory lost positive definiteness in rounding: start it again.
             memory.clear();
-            rest.apply_inverse(&gradient, &mut direction, &mut scratch);
+            apply_guess(&gradient, &mut direction, &mut scratch);
             direction.iter_mut().for_each(|d| *d = -*d);
             slope = dot(&gradient, &direction);
         }
@@ -331,7 +359,10 @@ pub fn settle(
         let s: Vec<f64> = (0..m).map(|k| (trial[k / 3][k % 3] - displacements[k / 3][k % 3]) as f64).collect();
         let y: Vec<f64> = new_gradient.iter().zip(&gradient).map(|(a, b)| a - b).collect();
         let curvature = dot(&s, &y);
+        scale = jacobi_scale(sums);
         if curvature > 1e-12 * dot(&s, &s).sqrt() * dot(&y, &y).sqrt() {
+            let scaled = y.iter().enumerate().map(|(k, y)| y * y / scale[k / 3]).sum::<f64>();
+            gamma = curvature / scaled.max(1e-30);
             if memory.len() == MEMORY {
                 memory.remove(0);
             }
