@@ -1,5 +1,7 @@
 // One workgroup advances one simulation of the batch by `control[b].iterations` damped
-// explicit steps, then reports the residual force and the energy of the state it reached.
+// explicit steps (a settle stops after the step that started from a state whose every free
+// node's net force was within the tolerance), then reports the residual force, the energy of
+// the state it reached and the steps it took.
 //
 // CPU twin: crates/tissue/src/cpu/settle.rs. The two are written to read side by side: the
 // same functions in the same order, the same floating-point operations. The host twins of
@@ -40,9 +42,11 @@ struct Uniforms {
     surface_count: u32,
     element_count: u32,
     spring_count: u32,
+    // Settle: the dispatch ends after the step whose starting state had every free node's
+    // net force at or below this (N); 0 takes every step asked for.
+    force_tolerance_n: f32,
     _pad0: u32,
     _pad1: u32,
-    _pad2: u32,
 }
 
 // Host twin: Spring.
@@ -98,6 +102,7 @@ struct Report {
     energy_n_cm: f32,
     max_step_cm: f32,
     non_finite: u32,
+    steps_taken: u32,
 }
 
 @group(0) @binding(0) var<uniform> uniforms: Uniforms;
@@ -134,6 +139,9 @@ const LAYER_SKULL: u32 = 2u;
 const CONTACT_TOLERANCE_CM: f32 = 1e-4;
 
 var<workgroup> shared_iterations: u32;
+// Set by any invocation one of whose nodes' net force exceeds the tolerance in a step.
+var<workgroup> outside_tolerance: atomic<u32>;
+var<workgroup> shared_stop: u32;
 var<workgroup> reduce_max: array<f32, WORKGROUP_SIZE>;
 var<workgroup> reduce_sum: array<f32, WORKGROUP_SIZE>;
 var<workgroup> reduce_step: array<f32, WORKGROUP_SIZE>;
@@ -352,13 +360,15 @@ fn step_coefficients(info: NodeStatic, stiffness_n_per_cm: f32) -> vec2<f32> {
     return vec2<f32>(CM_PER_M * dt * dt / info.mass_kg, 1.0 - uniforms.damping_n_s_per_cm * CM_PER_M * dt / info.mass_kg);
 }
 
-fn step_node(src: u32, dst: u32, b: u32, i: u32) {
+// Steps node i and says whether its net force at the start of the step was within the
+// settle's tolerance.
+fn step_node(src: u32, dst: u32, b: u32, i: u32) -> bool {
     let info = node_static[i];
     let here = (src * uniforms.batch_size + b) * uniforms.node_count + i;
     let there = (dst * uniforms.batch_size + b) * uniforms.node_count + i;
     if (info.layer == LAYER_SKULL) {
         state[there] = state[here];
-        return;
+        return true;
     }
     let step_index = (2u * uniforms.batch_size + b) * uniforms.node_count + i;
     let nf = node_force(src, b, i, false);
@@ -375,6 +385,8 @@ fn step_node(src: u32, dst: u32, b: u32, i: u32) {
     }
     state[there] = vec4<f32>(x, 0.0);
     state[step_index] = vec4<f32>(u, 0.0);
+    // NaN is not within.
+    return length(nf.force) <= uniforms.force_tolerance_n;
 }
 
 fn phase_one(half: u32, b: u32, lane: u32) {
@@ -395,15 +407,36 @@ fn settle(@builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_ind
     }
     let iterations = workgroupUniformLoad(&shared_iterations);
     let start_parity = control[b].parity;
+    // A settle ends after the step that started from a state within the tolerance.
+    let stops_early = uniforms.mode == MODE_SETTLE && uniforms.force_tolerance_n > 0.0;
+    var taken = iterations;
     for (var it = 0u; it < iterations; it++) {
         let src = (start_parity + it) % 2u;
         phase_one(src, b, lane);
+        var within = true;
         for (var i = lane; i < uniforms.node_count; i += WORKGROUP_SIZE) {
-            step_node(src, 1u - src, b, i);
+            within = step_node(src, 1u - src, b, i) && within;
         }
-        storageBarrier();
+        if (stops_early) {
+            if (!within) {
+                atomicStore(&outside_tolerance, 1u);
+            }
+            workgroupBarrier();
+            if (lane == 0u) {
+                shared_stop = 1u - atomicLoad(&outside_tolerance);
+                atomicStore(&outside_tolerance, 0u);
+            }
+            let stop = workgroupUniformLoad(&shared_stop);
+            storageBarrier();
+            if (stop == 1u) {
+                taken = it + 1u;
+                break;
+            }
+        } else {
+            storageBarrier();
+        }
     }
-    let half = (start_parity + iterations) % 2u;
+    let half = (start_parity + taken) % 2u;
     phase_one(half, b, lane);
 
     // Report on the state reached: max residual over free nodes, total energy.
@@ -454,7 +487,7 @@ fn settle(@builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_ind
         workgroupBarrier();
     }
     if (lane == 0u) {
-        reports[b] = Report(reduce_max[0], reduce_sum[0], reduce_step[0], reduce_bad[0]);
+        reports[b] = Report(reduce_max[0], reduce_sum[0], reduce_step[0], reduce_bad[0], taken);
         control[b].parity = half;
         control[b].iterations = 0u;
     }

@@ -44,17 +44,19 @@ fn a_swinging_settle_is_retried_within_a_few_checks_and_its_steps_count_every_at
     let report = solver.settle(&mut state, &drive).expect("the retry settles");
     assert!(report.max_residual_n <= params.force_tolerance_n);
     assert!(report.relaxation < params.relaxation, "settled at the first relaxation, {}", report.relaxation);
-    // The attempt that converged took its checks' steps; the rest went to the failed ones,
-    // which stopped within a few windows' checks (it swings from its fifth check and the
-    // third check in four far above its best comes at its ninth), not after the stall window's.
+    // The attempt that converged took its checks' steps, the last check's perhaps fewer (the
+    // steps end at the first within the tolerance); the rest went to the failed ones, which
+    // stopped within a few windows' checks (it swings from its fifth check and the third check
+    // in four far above its best comes at its ninth), not after the stall window's.
     let interval = params.check_interval_steps;
-    let converged = (report.residual_history_n.len() as u32 - 1) * interval;
-    let failed = report.steps - converged;
+    let checks = report.residual_history_n.len() as u32 - 1;
+    let converged = (checks - 1) * interval + 1..=checks * interval;
+    let failed = report.steps - converged.end()..=report.steps - converged.start();
     assert!(
-        failed > 0
-            && failed <= 3 * RISE_WINDOW_CHECKS as u32 * interval
-            && failed < STALL_WINDOW_CHECKS as u32 * interval,
-        "{} steps in all, {converged} in the attempt that converged",
+        *failed.start() > 0
+            && *failed.end() <= 3 * RISE_WINDOW_CHECKS as u32 * interval
+            && *failed.end() < STALL_WINDOW_CHECKS as u32 * interval,
+        "{} steps in all, {converged:?} in the attempt that converged",
         report.steps
     );
 }

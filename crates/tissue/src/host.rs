@@ -73,8 +73,11 @@ pub struct SettleUniforms {
     pub element_count: u32,
     /// Springs.
     pub spring_count: u32,
+    /// Settle: a dispatch ends after the step whose starting state had every free node's net
+    /// force at or below this (N); 0 takes every step asked for.
+    pub force_tolerance_n: f32,
     /// Padding to 64 bytes.
-    pub _pad: [u32; 3],
+    pub _pad: [u32; 2],
 }
 
 /// A biphasic spring between nodes `a` and `b`. WGSL twin: `Spring` in shaders/settle.wgsl.
@@ -155,6 +158,8 @@ pub struct StepReport {
     pub max_step_cm: f32,
     /// 1 when a value was NaN or infinite.
     pub non_finite: u32,
+    /// Steps the dispatch took: its iterations, or fewer when a settle met the tolerance.
+    pub steps_taken: u32,
 }
 
 #[cfg(test)]
@@ -214,7 +219,8 @@ mod tests {
                 (&["surface_count"], offset_of!(SettleUniforms, surface_count)),
                 (&["element_count"], offset_of!(SettleUniforms, element_count)),
                 (&["spring_count"], offset_of!(SettleUniforms, spring_count)),
-                (&["_pad0", "_pad1", "_pad2"], offset_of!(SettleUniforms, _pad)),
+                (&["force_tolerance_n"], offset_of!(SettleUniforms, force_tolerance_n)),
+                (&["_pad0", "_pad1"], offset_of!(SettleUniforms, _pad)),
             ],
         );
     }
@@ -284,6 +290,7 @@ mod tests {
                 (&["energy_n_cm"], offset_of!(StepReport, energy_n_cm)),
                 (&["max_step_cm"], offset_of!(StepReport, max_step_cm)),
                 (&["non_finite"], offset_of!(StepReport, non_finite)),
+                (&["steps_taken"], offset_of!(StepReport, steps_taken)),
             ],
         );
     }

@@ -60,7 +60,9 @@ pub struct TissueParams {
     /// Default 1e-4, about 1 % of the force a fully contracted muscle applies to one node; the
     /// surface of every preset then lies within 3e-3 cm of its settle to 1e-5 N.
     pub force_tolerance_n: f32,
-    /// Settle: the residual is checked every this many steps. Default 25.
+    /// Settle: the steps are reported on (residual, energy, largest step) every this many
+    /// steps, and the swing, stall and energy rules read the reports. The tolerance is watched
+    /// at every step. Default 25.
     pub check_interval_steps: u32,
     /// Settle: a solve that has not converged after this many steps is an error. Default 4000.
     pub max_steps: u32,

@@ -422,8 +422,12 @@ impl Solver {
 
     /// Brings every simulation to the quasi-static equilibrium of its drive, warm-started from
     /// the given states. Convergence: the largest net force on any free node is below
-    /// `params.force_tolerance_n`, checked every `params.check_interval_steps` steps. Each
-    /// simulation stops at its own check, so a batch gives the same result as single runs.
+    /// `params.force_tolerance_n`. The steps watch it at every step: a dispatch ends after the
+    /// step that started from a state within it, and its report then measures the state that
+    /// step reached (within it as well, nearly always; if not, the steps go on). The energy,
+    /// swing and stall rules read those reports, one every `params.check_interval_steps`
+    /// steps. Each simulation stops at its own step, so a batch gives the same result as
+    /// single runs.
     ///
     /// A simulation that diverges, swings (see [`RISE_WINDOW_CHECKS`]), stalls (see
     /// [`STALL_WINDOW_CHECKS`]) or does not converge is retried from its given state with half
@@ -525,7 +529,11 @@ impl Solver {
             surface_count: tissue.surface_count() as u32,
             element_count: tissue.elements.len() as u32,
             spring_count: tissue.springs.len() as u32,
-            _pad: [0; 3],
+            force_tolerance_n: match mode {
+                Mode::Settle => params.force_tolerance_n,
+                Mode::Dynamics => 0.0,
+            },
+            _pad: [0; 2],
         }
     }
 
@@ -645,6 +653,7 @@ impl Solver {
             let mut forces = Vec::new();
             loop {
                 let report = cpu::settle::settle(tissue, lanes, uniforms, buffers, &mut control);
+                steps += report.steps_taken;
                 if report.non_finite != 0 {
                     return Err(SolveError::Unstable {
                         simulation: b,
@@ -679,7 +688,6 @@ impl Solver {
                 );
                 sums.reported_half = None;
                 control.iterations = smoothing;
-                steps += smoothing;
             }
             let report = SettleReport {
                 steps,
@@ -758,8 +766,8 @@ impl Solver {
                     .collect::<Vec<_>>(),
                 Engine::Gpu(gpu) => {
                     let reports = gpu.run_chunk(&controls).map_err(SolveError::Gpu)?;
-                    for control in &mut controls {
-                        control.parity = (control.parity + control.iterations) % 2;
+                    for (control, report) in controls.iter_mut().zip(&reports) {
+                        control.parity = (control.parity + report.steps_taken) % 2;
                         control.iterations = 0;
                     }
                     reports
@@ -769,10 +777,8 @@ impl Solver {
                 if done[b] {
                     continue;
                 }
-                if !first {
-                    steps[b] += interval.min(limit - steps[b]);
-                }
                 let report = reports[b];
+                steps[b] += report.steps_taken;
                 let diverged = if report.non_finite != 0 {
                     Some("a position or force became NaN or infinite".to_string())
                 } else if report.max_step_cm > MAX_STEP_CM {

@@ -306,22 +306,50 @@ fn results_are_deterministic_from_run_to_run() {
     assert_eq!(run(), run());
 }
 
+/// A CPU solver for `tissue` that reports every `check_interval_steps` steps.
+fn reporting_every(tissue: &Tissue, check_interval_steps: u32) -> Solver {
+    let mut checked = tissue.clone();
+    checked.params.check_interval_steps = check_interval_steps;
+    cpu(&Arc::new(checked))
+}
+
 #[test]
 fn how_often_the_solver_reports_does_not_change_the_states_it_steps_through() {
     let tissue = face();
     let drive = smile_pull(&tissue, 0.05);
     let run = |check_interval_steps: u32| {
-        let mut checked = (*tissue).clone();
-        checked.params.check_interval_steps = check_interval_steps;
         let mut states = vec![TissueState::at_rest(&tissue)];
-        let reports =
-            cpu(&Arc::new(checked)).advance(&mut states, std::slice::from_ref(&drive), 60).expect("integrates");
+        let reports = reporting_every(&tissue, check_interval_steps)
+            .advance(&mut states, std::slice::from_ref(&drive), 60)
+            .expect("integrates");
         (states.remove(0), reports[0].energy_history_n_cm.len())
     };
     let (reported_often, reports_often) = run(6);
     let (reported_once, reports_once) = run(60);
     assert_eq!((reports_often, reports_once), (11, 2), "a report on the start and after every chunk");
     assert_eq!(reported_often, reported_once);
+}
+
+#[test]
+fn a_settle_ends_one_step_after_its_first_state_within_the_tolerance_not_at_the_next_check() {
+    let tissue = face();
+    let drive = smile_pull(&tissue, 0.05);
+    let run = |check_interval_steps: u32| {
+        let mut state = TissueState::at_rest(&tissue);
+        let report = reporting_every(&tissue, check_interval_steps).settle(&mut state, &drive).expect("settles");
+        assert_eq!(report.relaxation, tissue.params.relaxation, "settled without a retry");
+        (state, report)
+    };
+    // Reported on after every step, the settle ends at its first state within the tolerance.
+    let (first_within, every_step) = run(1);
+    // In dispatches of 25 steps, the step that starts from that state ends the dispatch; the
+    // report measures the state it reached, within the tolerance too.
+    let (next, chunked) = run(25);
+    let expected = if every_step.steps % 25 == 0 { every_step.steps } else { every_step.steps + 1 };
+    assert_eq!(chunked.steps, expected, "{} steps in chunks, first within at {}", chunked.steps, every_step.steps);
+    assert!(chunked.max_residual_n <= tissue.params.force_tolerance_n);
+    let (_, apart) = displacements_apart_cm(&tissue, &first_within, &next);
+    assert!(apart < 1e-4, "one step moved a node {apart} cm");
 }
 
 #[test]

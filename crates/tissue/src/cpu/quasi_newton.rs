@@ -422,7 +422,8 @@ mod tests {
             surface_count: tissue.surface_count() as u32,
             element_count: tissue.elements.len() as u32,
             spring_count: tissue.springs.len() as u32,
-            _pad: [0; 3],
+            force_tolerance_n: 0.0,
+            _pad: [0; 2],
         }
     }
 

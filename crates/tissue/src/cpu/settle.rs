@@ -317,11 +317,13 @@ fn step_coefficients(u: &SettleUniforms, info: &NodeStatic, stiffness_n_per_cm: 
     (CM_PER_M * dt * dt / info.mass_kg, 1.0 - u.damping_n_s_per_cm * CM_PER_M * dt / info.mass_kg)
 }
 
-fn step_node(view: &View, src: &[[f32; 4]], dst: &mut [f32; 4], step: &mut [f32; 4], i: usize) {
+/// Steps node i and says whether its net force at the start of the step was within the
+/// settle's tolerance.
+fn step_node(view: &View, src: &[[f32; 4]], dst: &mut [f32; 4], step: &mut [f32; 4], i: usize) -> bool {
     let info = &view.node_static[i];
     if info.layer == LAYER_SKULL {
         *dst = src[i];
-        return;
+        return true;
     }
     let nf = node_force(view, src, i, false);
     let (alpha, beta) = step_coefficients(view.uniforms, info, nf.stiffness);
@@ -337,6 +339,8 @@ fn step_node(view: &View, src: &[[f32; 4]], dst: &mut [f32; 4], step: &mut [f32;
     }
     *dst = [x.x, x.y, x.z, 0.0];
     *step = [u.x, u.y, u.z, 0.0];
+    // NaN is not within.
+    nf.force.length() <= view.uniforms.force_tolerance_n
 }
 
 /// Phase one: every spring's and element's forces, summed into their nodes; with
@@ -376,10 +380,14 @@ fn phase_one<const WITH_ENERGY: bool>(tissue: &Tissue, lanes: &Lanes, displaceme
     }
 }
 
-fn nodes_into(view: &View, src: &[[f32; 4]], dst: &mut [[f32; 4]], steps: &mut [[f32; 4]]) {
+/// Steps every node; whether each one's net force at the start of the step was within the
+/// settle's tolerance.
+fn nodes_into(view: &View, src: &[[f32; 4]], dst: &mut [[f32; 4]], steps: &mut [[f32; 4]]) -> bool {
+    let mut within = true;
     for (i, (d, u)) in dst.iter_mut().zip(steps.iter_mut()).enumerate() {
-        step_node(view, src, d, u, i);
+        within = step_node(view, src, d, u, i) && within;
     }
+    within
 }
 
 /// The net force on every node at `displacements` (zero on skull nodes), as the report and
@@ -439,6 +447,9 @@ pub fn settle(
 ) -> StepReport {
     let node_count = uniforms.node_count as usize;
     let SimulationBuffers { displacements_cm: [half0, half1], steps_cm, loads, sums } = buffers;
+    // A settle ends after the step that started from a state within the tolerance.
+    let stops_early = uniforms.mode == MODE_SETTLE && uniforms.force_tolerance_n > 0.0;
+    let mut taken = control.iterations;
     for it in 0..control.iterations {
         let src_index = (control.parity + it) % 2;
         let (src, dst) = if src_index == 0 { (&*half0, &mut *half1) } else { (&*half1, &mut *half0) };
@@ -447,15 +458,20 @@ pub fn settle(
         }
         sums.reported_half = None;
         let view = View { uniforms, node_static: &tissue.node_static, loads, sums };
-        nodes_into(&view, src, dst, steps_cm);
+        let within = nodes_into(&view, src, dst, steps_cm);
+        if stops_early && within {
+            taken = it + 1;
+            break;
+        }
     }
-    let half = (control.parity + control.iterations) % 2;
+    let half = (control.parity + taken) % 2;
     let displacements = if half == 0 { &*half0 } else { &*half1 };
     phase_one::<true>(tissue, lanes, displacements, sums);
     sums.reported_half = Some(half);
     let view = View { uniforms, node_static: &tissue.node_static, loads, sums };
 
-    let mut report = StepReport { max_residual_n: 0.0, energy_n_cm: 0.0, max_step_cm: 0.0, non_finite: 0 };
+    let mut report =
+        StepReport { max_residual_n: 0.0, energy_n_cm: 0.0, max_step_cm: 0.0, non_finite: 0, steps_taken: taken };
     #[allow(clippy::needless_range_loop)] // i indexes several arrays, as in the kernel
     for i in 0..node_count {
         let info = &view.node_static[i];
