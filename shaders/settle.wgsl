@@ -386,7 +386,8 @@ fn step_node(src: u32, dst: u32, b: u32, i: u32) -> bool {
     state[there] = vec4<f32>(x, 0.0);
     state[step_index] = vec4<f32>(u, 0.0);
     // NaN is not within.
-    return length(nf.force) <= uniforms.force_tolerance_n;
+    let tolerance = uniforms.force_tolerance_n;
+    return dot(nf.force, nf.force) <= tolerance * tolerance;
 }
 
 fn phase_one(half: u32, b: u32, lane: u32) {

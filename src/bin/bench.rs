@@ -189,7 +189,7 @@ fn settle_methods(face: &face::Face, repeats: usize) -> Result<()> {
     if let Some((name, curves)) = curves {
         println!();
         println!(
-            "Largest residual (N) on {name}, the slowest preset that every method settles, at each check (the Jacobi steps: every {} steps; quasi-Newton: every step; two-level: every {} steps and a correction):",
+            "Largest residual (N) on {name}, the slowest preset that every method settles, at each check (the Jacobi steps: every {} steps, the last at the step after the first within the tolerance; quasi-Newton: every step; two-level: every {} steps and a correction):",
             tissue.params.check_interval_steps, tissue.params.check_interval_steps
         );
         println!();

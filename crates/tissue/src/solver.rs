@@ -325,12 +325,12 @@ pub enum SettleMethod {
     /// the stiffness at each settle's start (`RestStiffness::tangent` in `cpu/quasi_newton.rs`,
     /// assembled and factored per settle). A candidate kept for its measurements
     /// (`cargo run --release -p muscle-face --example sequence_settles -- MUSCLES.csv`):
-    /// warm-started from the last frame of a sequence, it settled 31 of the shipped smile's 72
-    /// frames (median 8 evaluations; the Jacobi steps' median over all 72: 100 steps) and 327
-    /// of 472 frames of a long real sequence (median 17; the Jacobi steps: 100), but every
+    /// warm-started from the last frame of a sequence, it settled 35 of the shipped smile's 72
+    /// frames (median 11 evaluations; the Jacobi steps' median over all 72: 77 steps) and 329
+    /// of 472 frames of a long real sequence (median 17; the Jacobi steps: 91), but every
     /// settle factors the stiffness of the 2,808 free coordinates by the envelope Cholesky,
-    /// and its median frame took 25.6 ms where the Jacobi steps' took 4.9 ms (the smile; the
-    /// long sequence 29.4 against 5.2, one run), and on strained frames its steps stop
+    /// and its median frame took 27.7 ms where the Jacobi steps' took 4.0 ms (the smile; the
+    /// long sequence 28.3 against 4.6, one run), and on strained frames its steps stop
     /// lowering the energy or run out of evaluations. From rest it is
     /// [`SettleMethod::QuasiNewton`].
     TangentQuasiNewton,
@@ -338,11 +338,12 @@ pub enum SettleMethod {
     /// stiffness the Jacobi steps' per-node scale at the last point (`FirstGuess::JacobiScale`
     /// in `cpu/quasi_newton.rs`): nothing factored, a force evaluation costs about two Jacobi
     /// steps. A candidate kept for its measurements (`sequence_settles`, as above): it settled
-    /// 56 of the shipped smile's 72 frames (median 91 evaluations against the Jacobi steps'
-    /// 100 steps, 8.9 ms against 4.9 ms) and 442 of the long sequence's 472 (median 74, 7.7 ms
-    /// against 5.2 ms); with 4 curvature pairs instead of 8 it settled 71 of the smile's, median
-    /// 98, 9.1 ms; with 16 or 32, 49 and 51. The per-node scale leaves it the Jacobi steps'
-    /// conditioning, which the curvature pairs of a few steps do not mend.
+    /// 52 of the shipped smile's 72 frames (median 69 evaluations against the Jacobi steps'
+    /// 77 steps, 7.3 ms against 4.0 ms) and 445 of the long sequence's 472 (median 74, 7.5 ms
+    /// against 4.6 ms); with 4 curvature pairs instead of 8 it settled 71 of the smile's, median
+    /// 98; with 16 or 32, 49 and 51 (measured when the Jacobi steps ended at a check). The
+    /// per-node scale leaves it the Jacobi steps' conditioning, which the curvature pairs of a
+    /// few steps do not mend.
     JacobiQuasiNewton,
 }
 

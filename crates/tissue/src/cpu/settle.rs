@@ -319,6 +319,7 @@ fn step_coefficients(u: &SettleUniforms, info: &NodeStatic, stiffness_n_per_cm: 
 
 /// Steps node i and says whether its net force at the start of the step was within the
 /// settle's tolerance.
+#[inline(always)]
 fn step_node(view: &View, src: &[[f32; 4]], dst: &mut [f32; 4], step: &mut [f32; 4], i: usize) -> bool {
     let info = &view.node_static[i];
     if info.layer == LAYER_SKULL {
@@ -340,7 +341,8 @@ fn step_node(view: &View, src: &[[f32; 4]], dst: &mut [f32; 4], step: &mut [f32;
     *dst = [x.x, x.y, x.z, 0.0];
     *step = [u.x, u.y, u.z, 0.0];
     // NaN is not within.
-    nf.force.length() <= view.uniforms.force_tolerance_n
+    let tolerance = view.uniforms.force_tolerance_n;
+    nf.force.length_squared() <= tolerance * tolerance
 }
 
 /// Phase one: every spring's and element's forces, summed into their nodes; with
@@ -385,7 +387,7 @@ fn phase_one<const WITH_ENERGY: bool>(tissue: &Tissue, lanes: &Lanes, displaceme
 fn nodes_into(view: &View, src: &[[f32; 4]], dst: &mut [[f32; 4]], steps: &mut [[f32; 4]]) -> bool {
     let mut within = true;
     for (i, (d, u)) in dst.iter_mut().zip(steps.iter_mut()).enumerate() {
-        within = step_node(view, src, d, u, i) && within;
+        within &= step_node(view, src, d, u, i);
     }
     within
 }
