@@ -93,7 +93,8 @@ fn main() -> Result<()> {
             format!("frame {frame}: Jacobi {} steps, {:.1} ms", report.steps, by_jacobi.ms.last().expect("pushed"));
         let show = residuals_of == Some(frame);
         if show {
-            curve("Jacobi steps (a check every 25 steps)", &report.residual_history_n);
+            let interval = face.tissue.params.check_interval_steps;
+            curve(&format!("Jacobi steps (a check every {interval} steps)"), &report.residual_history_n);
         }
         for (name, solver, column) in &mut candidates {
             let mut b = start.clone();

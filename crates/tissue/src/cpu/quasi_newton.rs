@@ -264,9 +264,12 @@ pub fn settle(
     let mut forces = vec![Vec3::ZERO; tissue.node_count()];
     project_out_of_skull(tissue, uniforms, loads, displacements);
     let (mut energy, finite) = forces_and_energy(tissue, lanes, uniforms, loads, displacements, sums, &mut forces);
-    let jacobi_scale =
-        |sums: &NodeSums| -> Vec<f64> { sums.force_and_stiffness[..free].iter().map(|s| s.w as f64).collect() };
-    let mut scale = jacobi_scale(sums);
+    // The Jacobi scale per free node at the last point, kept only when it is the first guess.
+    let mut scale = vec![0.0f64; if matches!(guess, FirstGuess::JacobiScale) { free } else { 0 }];
+    let read_scale = |sums: &NodeSums, scale: &mut [f64]| {
+        scale.iter_mut().zip(&sums.force_and_stiffness).for_each(|(s, sum)| *s = sum.w as f64);
+    };
+    read_scale(sums, &mut scale);
     let mut gamma = uniforms.relaxation as f64;
     let mut outcome = Outcome {
         evaluations: 1,
@@ -359,10 +362,12 @@ pub fn settle(
         let s: Vec<f64> = (0..m).map(|k| (trial[k / 3][k % 3] - displacements[k / 3][k % 3]) as f64).collect();
         let y: Vec<f64> = new_gradient.iter().zip(&gradient).map(|(a, b)| a - b).collect();
         let curvature = dot(&s, &y);
-        scale = jacobi_scale(sums);
+        read_scale(sums, &mut scale);
         if curvature > 1e-12 * dot(&s, &s).sqrt() * dot(&y, &y).sqrt() {
-            let scaled = y.iter().enumerate().map(|(k, y)| y * y / scale[k / 3]).sum::<f64>();
-            gamma = curvature / scaled.max(1e-30);
+            if !scale.is_empty() {
+                let scaled = y.iter().enumerate().map(|(k, y)| y * y / scale[k / 3]).sum::<f64>();
+                gamma = curvature / scaled.max(1e-30);
+            }
             if memory.len() == MEMORY {
                 memory.remove(0);
             }
