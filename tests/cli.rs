@@ -491,28 +491,55 @@ fn a_focal_length_needs_the_principal_point_and_is_reported() {
     assert_eq!(pose["principal_px"], serde_json::json!([320.0, 180.0]));
 }
 
+/// A tracks CSV of py-feat's happiness on the model's face, ramped in 11 frames while the head
+/// turns (`OutOfModel::turning_ramp`), seen through the model's camera (600 px, 640×480).
+fn turning_happiness_track() -> String {
+    use muscle_face::out_of_model::{EXPRESSIONS, HeadTurn, OutOfModel};
+    let model = muscle_face::default_model().unwrap();
+    let ramp = OutOfModel::of_model(&model).unwrap().turning_ramp(&EXPRESSIONS[0], Some(HeadTurn::DEFAULT)).unwrap();
+    let mut out = String::from("frame,index,x,y\n");
+    for (frame, points) in ramp.iter().enumerate() {
+        for (v, p) in points.iter().enumerate().take(468) {
+            if let Some(p) = p {
+                out.push_str(&format!("{frame},{v},{},{}\n", p.x, p.y));
+            }
+        }
+    }
+    out
+}
+
 #[test]
-fn an_automatic_focal_length_needs_landmark_tracks_and_their_image_size_and_says_what_it_found() {
+fn landmark_tracks_take_the_focal_length_their_turning_head_tells_and_the_affine_camera_otherwise() {
     let dir = scratch("focal-auto");
-    std::fs::write(dir.join("t.csv"), real_track(12, |_, l| Some(l.into()))).unwrap();
-    let (ok, code, stderr) = estimate_in(&dir, &["--tracks", "t.csv", "--out", "out", "--focal-px", "auto"]);
-    assert!(!ok && code == Some(1) && stderr.contains("--image-size"), "{stderr}");
-    assert!(!dir.join("out").exists());
+    std::fs::write(dir.join("smile.csv"), real_track(72, |_, l| Some(l.into()))).unwrap();
+    std::fs::write(dir.join("turning.csv"), turning_happiness_track()).unwrap();
     std::fs::create_dir_all(dir.join("frames")).unwrap();
     let (ok, code, stderr) = estimate_in(&dir, &["frames", "--out", "out", "--focal-px", "auto"]);
     assert!(!ok && code == Some(1) && stderr.contains("--tracks"), "{stderr}");
-    // The shipped track's first twelve frames: a smile with the head nearly still. Whether
-    // they tell the focal length or not, the run says which and goes on.
-    let (ok, _, stderr) =
-        estimate_in(&dir, &["--tracks", "t.csv", "--out", "out", "--focal-px", "auto", "--image-size", "640x360"]);
+    assert!(!dir.join("out").exists());
+    // The shipped smile: its face's edge moves with the cheeks, which stronger perspective
+    // explains ever better, down to the shortest focal length tried.
+    let (ok, _, stderr) = estimate_in(&dir, &["--tracks", "smile.csv", "--out", "smile"]);
     assert!(ok, "{stderr}");
-    let pose = &report(&dir.join("out"))["head_pose"];
-    if stderr.contains("focal length from the sequence") {
+    assert!(stderr.contains("does not tell the focal length") && stderr.contains("shortest"), "{stderr}");
+    assert_eq!(report(&dir.join("smile"))["head_pose"]["kind"], "affine");
+    // A turning head: told by default, near the true 600 px with the image size, and without
+    // it through the neutral face's centre, said so.
+    for (out, size) in [("sized", Some("640x480")), ("unsized", None)] {
+        let mut args = vec!["--tracks", "turning.csv", "--out", out];
+        args.extend(size.map(|s| ["--image-size", s]).into_iter().flatten());
+        let (ok, _, stderr) = estimate_in(&dir, &args);
+        assert!(ok, "{stderr}");
+        assert!(stderr.contains("focal length from the sequence"), "{stderr}");
+        assert_eq!(stderr.contains("the neutral face's centre"), size.is_none(), "{stderr}");
+        let pose = &report(&dir.join(out))["head_pose"];
         assert_eq!(pose["kind"], "rigid, perspective", "{stderr}");
-    } else {
-        assert!(stderr.contains("does not tell the focal length"), "{stderr}");
-        assert_eq!(pose["kind"], "affine");
+        let focal = pose["focal_px"].as_f64().unwrap();
+        assert!((focal / 600.0 - 1.0).abs() < 0.25, "{out}: {focal} px");
     }
+    let (ok, _, stderr) = estimate_in(&dir, &["--tracks", "turning.csv", "--out", "affine", "--focal-px", "affine"]);
+    assert!(ok && !stderr.contains("focal length"), "{stderr}");
+    assert_eq!(report(&dir.join("affine"))["head_pose"]["kind"], "affine");
 }
 
 #[test]

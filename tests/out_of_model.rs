@@ -385,6 +385,10 @@ fn a_turning_head_tells_the_cameras_focal_length_and_a_still_one_does_not() {
         let focal = turning.focal_px.unwrap_or_else(|| panic!("{}: not told, {:?}", expression.name, turning.curve));
         eprintln!("{}: {focal} px (truth {truth}), {:?}", expression.name, turning.curve);
         assert!((focal / truth - 1.0).abs() < 0.2, "{}: {focal} px against {truth}", expression.name);
+    }
+    // So `estimate --tracks`, which looks for the focal length by default, takes every still
+    // ramp with the affine camera, as the table's frontal rows do.
+    for expression in EXPRESSIONS.iter() {
         let still = estimate(&test.ramp(expression).unwrap());
         assert_eq!(
             still.focal_px, None,

@@ -127,13 +127,14 @@ struct Args {
     /// Image size WIDTHxHEIGHT of the tracks' source video: points outside it are errors.
     #[arg(long, value_parser = parse_size)]
     image_size: Option<[u32; 2]>,
-    /// The camera's focal length in pixels: the head pose becomes a rigid 3D rotation and
-    /// translation seen in perspective, so a turning head is not taken for expression (without
-    /// it, an affine camera). E.g. the image width ÷ (2 tan(horizontal field of view ÷ 2)).
-    /// `auto` estimates it from landmark tracks (--tracks, --openface or the shipped track; the
-    /// image size from --image-size) as the focal length under which the stable points move
-    /// most like one rigid head; a sequence whose head hardly turns does not tell it, and is
-    /// estimated with the affine camera.
+    /// The camera's focal length in pixels: the head pose is a rigid 3D rotation and translation
+    /// seen in perspective, so a turning head is not taken for expression. E.g. the image width
+    /// ÷ (2 tan(horizontal field of view ÷ 2)). `auto` (the default for landmark tracks:
+    /// --tracks, --openface, the shipped track) estimates it from the tracks as the focal length
+    /// under which the stable points move most like one rigid head; a sequence whose head
+    /// hardly turns does not tell it and is estimated with the affine camera, as frames and
+    /// videos are by default. The principal point is the image's centre (--image-size), or the
+    /// neutral face's centre without it. `affine` always takes the affine camera.
     #[arg(long, value_parser = parse_focal, allow_negative_numbers = true)]
     focal_px: Option<Focal>,
     /// The camera's principal point X,Y in pixels (with --focal-px; default: the image's
@@ -198,26 +199,29 @@ fn parse_fps(text: &str) -> Result<f32, String> {
     }
 }
 
-/// `--focal-px`: pixels, or estimated from the sequence.
+/// `--focal-px`: pixels, estimated from the sequence, or none (the affine camera).
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Focal {
     Px(f32),
     Auto,
+    Affine,
 }
 
 fn parse_focal(text: &str) -> Result<Focal, String> {
-    if text.trim() == "auto" {
-        return Ok(Focal::Auto);
+    match text.trim() {
+        "auto" => return Ok(Focal::Auto),
+        "affine" => return Ok(Focal::Affine),
+        _ => {}
     }
     match text.trim().parse::<f32>() {
         Ok(v) if v.is_finite() && v > 0.0 && v <= 1e6 => Ok(Focal::Px(v)),
-        _ => Err(format!("'{text}' is not a focal length: give pixels above 0, e.g. 600, or auto")),
+        _ => Err(format!("'{text}' is not a focal length: give pixels above 0, e.g. 600, auto or affine")),
     }
 }
 
-/// The focal length `--focal-px auto` estimates from `input`'s landmark frames, or `None`
-/// (with a notice) when the sequence does not tell it.
-fn auto_focal(args: &Args, model: &muscle_face::estimate::Model, input: &Input) -> Result<Option<f32>> {
+/// The focal length and principal point `--focal-px auto` estimates from `input`'s landmark
+/// frames, or `None` (with a notice) when the sequence does not tell them.
+fn auto_focal(args: &Args, model: &muscle_face::estimate::Model, input: &Input) -> Result<Option<(f32, [f32; 2])>> {
     let limits = tracks::ReadLimits {
         max_gap_frames: args.max_gap,
         ..tracks::ReadLimits::new(model.face.tissue.surface_count())
@@ -229,34 +233,49 @@ fn auto_focal(args: &Args, model: &muscle_face::estimate::Model, input: &Input) 
         }
         Ok(frames)
     };
-    let (frames, size) = match input {
-        Input::Tracks(path) => (read_all(tracks::TracksReader::open(path, limits)?)?, args.image_size),
-        Input::OpenFace(path) => (tracks::read_openface(path, limits, args.min_confidence)?, args.image_size),
+    let (name, frames, size) = match input {
+        Input::Tracks(path) => {
+            (path.display().to_string(), read_all(tracks::TracksReader::open(path, limits)?)?, args.image_size)
+        }
+        Input::OpenFace(path) => {
+            (path.display().to_string(), tracks::read_openface(path, limits, args.min_confidence)?, args.image_size)
+        }
         Input::BuiltInTrack => {
             let track = muscle_face::assets::Assets::from_env().read(muscle_face::assets::REAL_TRACK)?;
             let reader = Box::new(std::io::Cursor::new(track.bytes));
             let size = Some(muscle_face::assets::REAL_TRACK_SIZE_PX);
-            (read_all(tracks::TracksReader::from_reader(std::path::Path::new(&track.name), reader, limits)?)?, size)
+            let frames =
+                read_all(tracks::TracksReader::from_reader(std::path::Path::new(&track.name), reader, limits)?)?;
+            (track.name, frames, size)
         }
         _ => bail!(
             "--focal-px auto estimates the focal length from landmark tracks: give --tracks or --openface (or a number of pixels)"
         ),
     };
-    let [width, height] =
-        size.context("--focal-px auto needs the tracks' image size: give --image-size WIDTHxHEIGHT")?.map(|s| s as f32);
-    let principal = args.principal_px.unwrap_or([0.5 * width, 0.5 * height]);
-    let estimate = muscle_face::pipeline::estimate_focal(model, &frames, args.neutral, principal, [width, height])?;
-    match estimate.focal_px {
-        Some(focal) => eprintln!(
-            "focal length from the sequence: {focal:.0} px (principal point {:.1}, {:.1} px)",
-            principal[0], principal[1]
-        ),
-        None => eprintln!(
-            "notice: the sequence does not tell the focal length (its head hardly turns: the best, {:.0} px, explains the points no better than a long lens); the affine head pose is used",
-            estimate.best_px
-        ),
+    let size = size.map(|s| s.map(|s| s as f32));
+    let found = muscle_face::pipeline::estimate_focal(model, &frames, args.neutral, args.principal_px, size)
+        .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+    let [x, y] = found.principal_px;
+    let whose = if found.principal_from_face { ": the neutral face's centre, without --image-size" } else { "" };
+    match found.estimate.focal_px {
+        Some(focal) => {
+            eprintln!("focal length from the sequence: {focal:.0} px (principal point {x:.1}, {y:.1} px{whose})")
+        }
+        None => {
+            let (best_px, curve) = (found.estimate.best_px, &found.estimate.curve);
+            let why = if curve.get(1).is_some_and(|&(second_px, _)| best_px < second_px) {
+                format!(
+                    "its stable points fit ever better down to the shortest focal length tried, {best_px:.0} px: they move unlike one rigid head"
+                )
+            } else {
+                format!(
+                    "its head hardly turns: the best, {best_px:.0} px, explains the points no better than a long lens"
+                )
+            };
+            eprintln!("notice: the sequence does not tell the focal length ({why}); the affine head pose is used")
+        }
     }
-    Ok(estimate.focal_px)
+    Ok(found.estimate.focal_px.map(|focal| (focal, found.principal_px)))
 }
 
 fn parse_point(text: &str) -> Result<[f32; 2], String> {
@@ -415,10 +434,16 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         eprintln!("no input given: using the shipped real landmark track {name}");
         Input::BuiltInTrack
     };
-    let focal_px = match args.focal_px {
-        Some(Focal::Px(focal)) => Some(focal),
-        Some(Focal::Auto) => auto_focal(&args, &model, &input)?,
-        None => None,
+    let landmark_tracks = matches!(input, Input::Tracks(_) | Input::OpenFace(_) | Input::BuiltInTrack);
+    let auto = match args.focal_px {
+        Some(Focal::Auto) => true,
+        None => landmark_tracks,
+        Some(Focal::Px(_) | Focal::Affine) => false,
+    };
+    let camera = match args.focal_px {
+        Some(Focal::Px(focal)) => Some((focal, args.principal_px)),
+        _ if auto => auto_focal(&args, &model, &input)?.map(|(focal, principal)| (focal, Some(principal))),
+        _ => None,
     };
     let read = ReadOptions {
         max_gap_frames: args.max_gap,
@@ -445,8 +470,8 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
             },
             ..RefineParams::default()
         }),
-        focal_px,
-        principal_px: focal_px.and(args.principal_px),
+        focal_px: camera.map(|(focal, _)| focal),
+        principal_px: camera.and_then(|(_, principal)| principal),
         ..EstimateParams::default()
     };
     let backend = gpu::Backend::resolve(request, |notice| eprintln!("notice: {notice}"))?;

@@ -193,9 +193,14 @@ fn main() -> Result<()> {
             if given == Given::AllPointsTurningEstimatedFocal {
                 let intrinsics = &model.camera.intrinsics;
                 let size = [intrinsics.width_px as f32, intrinsics.height_px as f32];
-                let estimate =
-                    muscle_face::pipeline::estimate_focal(&model, &frames, 0, intrinsics.principal_px, size)?;
-                let focal = estimate.focal_px.context("the turning head did not tell the focal length")?;
+                let found = muscle_face::pipeline::estimate_focal(
+                    &model,
+                    &frames,
+                    0,
+                    Some(intrinsics.principal_px),
+                    Some(size),
+                )?;
+                let focal = found.estimate.focal_px.context("the turning head did not tell the focal length")?;
                 label = format!("{label} ({focal:.0} px; true {:.0})", intrinsics.focal_px[0]);
                 params = EstimateParams { focal_px: Some(focal), ..focal_params.clone() };
             }

@@ -496,7 +496,10 @@ impl RigidPose {
 pub struct FocalEstimate {
     /// The focal length whose rigid head explains the stable points best (px); `None` when the
     /// sequence does not tell: its best residual is not [`FOCAL_MIN_GAIN`] below the nearly
-    /// affine camera's (the longest focal length tried), as when the head does not turn.
+    /// affine camera's (the longest focal length tried), as when the head does not turn, or
+    /// the residual is least at the shortest focal length tried (the shipped smile: 0.368 px
+    /// there against 0.425 at the longest, falling all the way, where a turning head's curve
+    /// has its least inside the range: 0.786 px at 873 px of 367-11,749).
     pub focal_px: Option<f32>,
     /// The focal length with the least residual, told or not (px).
     pub best_px: f32,
@@ -599,7 +602,10 @@ pub fn estimate_focal_px(
     let (best_px, best_rms) = if refined_rms < curve[best].1 { (refined, refined_rms) } else { curve[best] };
     curve.sort_by(|x, y| x.0.total_cmp(&y.0));
     let longest_rms = curve.last().expect("candidates").1;
-    let told = best_rms.is_finite() && best_rms < FOCAL_MIN_GAIN * longest_rms;
+    // A least residual at the shortest focal length tried is no minimum: points that move
+    // unlike a rigid head (a smile's cheeks pushing the face's edge out) are explained ever
+    // better by ever stronger perspective.
+    let told = best > 0 && best_rms.is_finite() && best_rms < FOCAL_MIN_GAIN * longest_rms;
     FocalEstimate { focal_px: told.then_some(best_px), best_px, curve }
 }
 
