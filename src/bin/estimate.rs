@@ -221,40 +221,18 @@ fn parse_focal(text: &str) -> Result<Focal, String> {
 
 /// The focal length and principal point `--focal-px auto` estimates from `input`'s landmark
 /// frames, or `None` (with a notice) when the sequence does not tell them.
-fn auto_focal(args: &Args, model: &muscle_face::estimate::Model, input: &Input) -> Result<Option<(f32, [f32; 2])>> {
-    let limits = tracks::ReadLimits {
-        max_gap_frames: args.max_gap,
-        ..tracks::ReadLimits::new(model.face.tissue.surface_count())
-    };
-    let read_all = |mut reader: tracks::TracksReader| -> Result<Vec<tracks::FramePoints>> {
-        let mut frames = Vec::new();
-        while let Some(frame) = reader.next_frame()? {
-            frames.push(frame);
-        }
-        Ok(frames)
-    };
-    let (name, frames, size) = match input {
-        Input::Tracks(path) => {
-            (path.display().to_string(), read_all(tracks::TracksReader::open(path, limits)?)?, args.image_size)
-        }
-        Input::OpenFace(path) => {
-            (path.display().to_string(), tracks::read_openface(path, limits, args.min_confidence)?, args.image_size)
-        }
-        Input::BuiltInTrack => {
-            let track = muscle_face::assets::Assets::from_env().read(muscle_face::assets::REAL_TRACK)?;
-            let reader = Box::new(std::io::Cursor::new(track.bytes));
-            let size = Some(muscle_face::assets::REAL_TRACK_SIZE_PX);
-            let frames =
-                read_all(tracks::TracksReader::from_reader(std::path::Path::new(&track.name), reader, limits)?)?;
-            (track.name, frames, size)
-        }
-        _ => bail!(
+fn auto_focal(
+    args: &Args,
+    model: &muscle_face::estimate::Model,
+    input: &Input,
+    read: &ReadOptions,
+) -> Result<Option<(f32, [f32; 2])>> {
+    let Some(found) = muscle_face::pipeline::focal_from_landmarks(model, input, read, args.neutral, args.principal_px)?
+    else {
+        bail!(
             "--focal-px auto estimates the focal length from landmark tracks: give --tracks or --openface (or a number of pixels)"
-        ),
+        );
     };
-    let size = size.map(|s| s.map(|s| s as f32));
-    let found = muscle_face::pipeline::estimate_focal(model, &frames, args.neutral, args.principal_px, size)
-        .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
     let [x, y] = found.principal_px;
     let whose = if found.principal_from_face { ": the neutral face's centre, without --image-size" } else { "" };
     match found.estimate.focal_px {
@@ -434,17 +412,6 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         eprintln!("no input given: using the shipped real landmark track {name}");
         Input::BuiltInTrack
     };
-    let landmark_tracks = matches!(input, Input::Tracks(_) | Input::OpenFace(_) | Input::BuiltInTrack);
-    let auto = match args.focal_px {
-        Some(Focal::Auto) => true,
-        None => landmark_tracks,
-        Some(Focal::Px(_) | Focal::Affine) => false,
-    };
-    let camera = match args.focal_px {
-        Some(Focal::Px(focal)) => Some((focal, args.principal_px)),
-        _ if auto => auto_focal(&args, &model, &input)?.map(|(focal, principal)| (focal, Some(principal))),
-        _ => None,
-    };
     let read = ReadOptions {
         max_gap_frames: args.max_gap,
         min_openface_confidence: args.min_confidence,
@@ -457,6 +424,17 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         landmarks: finds_landmarks.then_some(tracker_params),
         // Frames read for markers whose neutral frame shows none: the face's landmarks.
         landmarks_if_no_markers: (!args.flow).then_some(tracker_params),
+    };
+    let landmark_tracks = matches!(input, Input::Tracks(_) | Input::OpenFace(_) | Input::BuiltInTrack);
+    let auto = match args.focal_px {
+        Some(Focal::Auto) => true,
+        None => landmark_tracks,
+        Some(Focal::Px(_) | Focal::Affine) => false,
+    };
+    let camera = match args.focal_px {
+        Some(Focal::Px(focal)) => Some((focal, args.principal_px)),
+        _ if auto => auto_focal(&args, &model, &input, &read)?.map(|(focal, principal)| (focal, Some(principal))),
+        _ => None,
     };
     let params = EstimateParams {
         neutral_frame: args.neutral,

@@ -89,6 +89,20 @@ fn first_frame(path: &Path, format: LandmarkFormat, model: &Model, read: &ReadOp
         .with_context(|| format!("{}: no frame has points", path.display()))
 }
 
+/// The estimate's parameters for `input` from `neutral_frame`: for a landmark file, the head
+/// pose rigid in perspective when its turning head tells the camera's focal length, as
+/// `estimate --tracks` takes it (`pipeline::focal_from_landmarks`).
+fn params_for(model: &Model, input: &Input, read: &ReadOptions, neutral_frame: usize) -> Result<EstimateParams> {
+    let mut params = EstimateParams { neutral_frame, ..EstimateParams::default() };
+    if let Some(found) = muscle_face::pipeline::focal_from_landmarks(model, input, read, neutral_frame, None)?
+        && let Some(focal_px) = found.estimate.focal_px
+    {
+        params.focal_px = Some(focal_px);
+        params.principal_px = Some(found.principal_px);
+    }
+    Ok(params)
+}
+
 /// The input a landmark file is, by its format.
 fn landmark_input(path: &Path) -> Result<(Input, LandmarkFormat)> {
     let format = landmark_format(path)?;
@@ -133,7 +147,7 @@ pub fn estimate_photos(
             (Input::Images { name: "the photographs".into(), frames }, 0)
         }
     };
-    let params = EstimateParams { neutral_frame, ..EstimateParams::default() };
+    let params = params_for(model, &input, &read, neutral_frame)?;
     let estimation = Estimation::open(model.clone(), input, &read, &params, backend)?;
     let Estimated { frames, missing } = estimation.collect(progress)?;
     let (Some(first), Some(last)) = (frames.first(), frames.last()) else {
@@ -239,7 +253,7 @@ pub fn open_sequence(
             (input, first_frame(&file, format, model, &read)?, Vec::new())
         }
     };
-    let params = EstimateParams { neutral_frame, ..EstimateParams::default() };
+    let params = params_for(model, &input, &read, neutral_frame)?;
     let fps = params.fps;
     let estimation = Estimation::open(model.clone(), input, &read, &params, backend)?;
     let markers = estimation.neutral_match().map(|result| MarkerMatching {

@@ -151,6 +151,55 @@ pub fn estimate_focal(
     Ok(FocalFinding { estimate, principal_px, principal_from_face })
 }
 
+/// What a landmark input (tracks, OpenFace, the shipped track, points in memory) tells of its
+/// camera ([`estimate_focal`], the whole input read first, with the image size `read` gives or
+/// the shipped track's); `None` for frames and images, whose points are found as they are
+/// read. `estimate` takes this as its head pose for landmark tracks unless told otherwise, and
+/// the Muscle Editor does for a landmark file.
+pub fn focal_from_landmarks(
+    model: &Model,
+    input: &Input,
+    read: &ReadOptions,
+    neutral_frame: usize,
+    principal_px: Option<[f32; 2]>,
+) -> Result<Option<FocalFinding>> {
+    let limits = ReadLimits {
+        image_size_px: read.image_size_px,
+        max_gap_frames: read.max_gap_frames,
+        ..ReadLimits::new(model.face.tissue.surface_count())
+    };
+    let read_all = |mut reader: TracksReader| -> Result<Vec<FramePoints>> {
+        let mut frames = Vec::new();
+        while let Some(frame) = reader.next_frame()? {
+            frames.push(frame);
+        }
+        Ok(frames)
+    };
+    let size = |size: Option<[u32; 2]>| size.map(|s| s.map(|s| s as f32));
+    let (name, frames, image_size_px) = match input {
+        Input::Tracks(path) => {
+            (path.display().to_string(), read_all(TracksReader::open(path, limits)?)?, size(read.image_size_px))
+        }
+        Input::OpenFace(path) => (
+            path.display().to_string(),
+            tracks::read_openface(path, limits, read.min_openface_confidence)?,
+            size(read.image_size_px),
+        ),
+        Input::BuiltInTrack => {
+            let track = crate::assets::Assets::from_env().read(crate::assets::REAL_TRACK)?;
+            let reader = Box::new(std::io::Cursor::new(track.bytes));
+            let limits = ReadLimits { image_size_px: Some(crate::assets::REAL_TRACK_SIZE_PX), ..limits };
+            let frames = read_all(TracksReader::from_reader(&PathBuf::from(&track.name), reader, limits)?)?;
+            (track.name, frames, size(Some(crate::assets::REAL_TRACK_SIZE_PX)))
+        }
+        Input::Points { name, frames } => (name.clone(), frames.clone(), size(read.image_size_px)),
+        Input::Frames(_) | Input::Images { .. } => return Ok(None),
+    };
+    let found = estimate_focal(model, &frames, neutral_frame, principal_px, image_size_px)
+        .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+    Ok(Some(found))
+}
+
 /// What [`estimate_focal`] found, and the principal point it looked through.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FocalFinding {
