@@ -781,9 +781,9 @@ fn landmarks_estimate_frames_without_markers_and_report_a_frame_without_a_face()
     let (ok, stderr) =
         estimate(&[frames.to_str().unwrap(), "--landmarks", "--no-frames", "--out", out.to_str().unwrap()]);
     assert!(ok, "{stderr}");
-    let report = report(&out);
-    let run = &report["missing_frames"][0];
-    assert_eq!((run["first"].as_u64(), run["last"].as_u64()), (Some(2), Some(2)), "{report}");
+    let summary = report(&out);
+    let run = &summary["missing_frames"][0];
+    assert_eq!((run["first"].as_u64(), run["last"].as_u64()), (Some(2), Some(2)), "{summary}");
     assert!(run["reason"].as_str().unwrap().contains("no face"), "{run}");
     let landmarks = read_tracks(&out.join("landmarks.csv"));
     assert_eq!(landmarks.len(), (count - 1) * 468);
@@ -791,6 +791,27 @@ fn landmarks_estimate_frames_without_markers_and_report_a_frame_without_a_face()
     assert_eq!(std::fs::read(out.join("landmarks.csv")).unwrap(), std::fs::read(out.join("tracked.csv")).unwrap());
     let muscles = std::fs::read_to_string(out.join("muscles.csv")).unwrap();
     assert_eq!(muscles.lines().count(), 1 + count - 1, "a row for each frame with a face");
+    // Asked to, the frames' landmarks are found first to look for the camera's focal length;
+    // these few frames of a still head do not tell it, and the run says so and goes on.
+    let auto = dir.join("auto");
+    let (ok, stderr) = estimate(&[
+        frames.to_str().unwrap(),
+        "--landmarks",
+        "--focal-px",
+        "auto",
+        "--no-frames",
+        "--out",
+        auto.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("every frame's landmarks first"), "{stderr}");
+    let kind = &report(&auto)["head_pose"]["kind"];
+    if stderr.contains("focal length from the sequence") {
+        assert_eq!(kind, "rigid, perspective", "{stderr}");
+    } else {
+        assert!(stderr.contains("does not tell the focal length"), "{stderr}");
+        assert_eq!(kind, "affine");
+    }
 }
 
 #[test]

@@ -133,8 +133,9 @@ struct Args {
     /// --tracks, --openface, the shipped track) estimates it from the tracks as the focal length
     /// under which the stable points move most like one rigid head; a sequence whose head
     /// hardly turns does not tell it and is estimated with the affine camera, as frames and
-    /// videos are by default. The principal point is the image's centre (--image-size), or the
-    /// neutral face's centre without it. `affine` always takes the affine camera.
+    /// videos are by default (with --landmarks, `auto` finds every frame's landmarks first and
+    /// reads the frames twice). The principal point is the image's centre (--image-size, or the
+    /// frames'), or the neutral face's centre without it. `affine` always takes the affine camera.
     #[arg(long, value_parser = parse_focal, allow_negative_numbers = true)]
     focal_px: Option<Focal>,
     /// The camera's principal point X,Y in pixels (with --focal-px; default: the image's
@@ -227,10 +228,14 @@ fn auto_focal(
     input: &Input,
     read: &ReadOptions,
 ) -> Result<Option<(f32, [f32; 2])>> {
-    let Some(found) = muscle_face::pipeline::focal_from_landmarks(model, input, read, args.neutral, args.principal_px)?
-    else {
+    if matches!(input, Input::Frames(_)) && read.landmarks.is_some() {
+        eprintln!("looking for the focal length in every frame's landmarks first (the frames are read twice)");
+    }
+    let found =
+        muscle_face::pipeline::focal_from_landmarks(model, input, read, args.neutral, args.principal_px, args.fps)?;
+    let Some(found) = found else {
         bail!(
-            "--focal-px auto estimates the focal length from landmark tracks: give --tracks or --openface (or a number of pixels)"
+            "--focal-px auto estimates the focal length from landmarks: give --tracks, --openface or --landmarks (or a number of pixels)"
         );
     };
     let [x, y] = found.principal_px;
@@ -321,7 +326,8 @@ impl Progress for Bar {
 fn landmarks_only(args: &Args, input: String, params: landmarks::TrackerParams, started: Instant) -> Result<()> {
     let read = ReadOptions { skip_bad_frames: args.skip_bad_frames, ..ReadOptions::default() };
     let mut bar = Bar(indicatif::ProgressBar::hidden());
-    let (frames, info, skipped) = muscle_face::pipeline::landmark_tracks(input, params, &read, args.fps, &mut bar)?;
+    let muscle_face::pipeline::LandmarkTracks { frames, info, skipped, .. } =
+        muscle_face::pipeline::landmark_tracks(input, params, &read, args.fps, &mut bar)?;
     let out_dir = args.out.clone().unwrap_or_else(|| info.default_out.clone());
     let inputs: Vec<&std::path::Path> = info.paths.iter().map(PathBuf::as_path).collect();
     let staging =

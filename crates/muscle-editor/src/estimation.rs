@@ -94,7 +94,8 @@ fn first_frame(path: &Path, format: LandmarkFormat, model: &Model, read: &ReadOp
 /// `estimate --tracks` takes it (`pipeline::focal_from_landmarks`).
 fn params_for(model: &Model, input: &Input, read: &ReadOptions, neutral_frame: usize) -> Result<EstimateParams> {
     let mut params = EstimateParams { neutral_frame, ..EstimateParams::default() };
-    if let Some(found) = muscle_face::pipeline::focal_from_landmarks(model, input, read, neutral_frame, None)?
+    if let Some(found) =
+        muscle_face::pipeline::focal_from_landmarks(model, input, read, neutral_frame, None, params.fps)?
         && let Some(focal_px) = found.estimate.focal_px
     {
         params.focal_px = Some(focal_px);

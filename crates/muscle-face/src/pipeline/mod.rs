@@ -151,17 +151,20 @@ pub fn estimate_focal(
     Ok(FocalFinding { estimate, principal_px, principal_from_face })
 }
 
-/// What a landmark input (tracks, OpenFace, the shipped track, points in memory) tells of its
-/// camera ([`estimate_focal`], the whole input read first, with the image size `read` gives or
-/// the shipped track's); `None` for frames and images, whose points are found as they are
-/// read. `estimate` takes this as its head pose for landmark tracks unless told otherwise, and
-/// the Muscle Editor does for a landmark file.
+/// What a landmark input (tracks, OpenFace, the shipped track, points in memory, or frames
+/// whose landmarks `read.landmarks` finds) tells of its camera ([`estimate_focal`], the whole
+/// input read first, with the image size `read` gives, the frames' or the shipped track's);
+/// `None` for frames with markers and images. Frames are read twice so: for their landmarks
+/// here (at `fps` for the filter), and again when they are estimated. `estimate` takes this as
+/// its head pose for landmark tracks unless told otherwise, and the Muscle Editor does for a
+/// landmark file.
 pub fn focal_from_landmarks(
     model: &Model,
     input: &Input,
     read: &ReadOptions,
     neutral_frame: usize,
     principal_px: Option<[f32; 2]>,
+    fps: f32,
 ) -> Result<Option<FocalFinding>> {
     let limits = ReadLimits {
         image_size_px: read.image_size_px,
@@ -193,6 +196,10 @@ pub fn focal_from_landmarks(
             (track.name, frames, size(Some(crate::assets::REAL_TRACK_SIZE_PX)))
         }
         Input::Points { name, frames } => (name.clone(), frames.clone(), size(read.image_size_px)),
+        Input::Frames(frames) if let Some(params) = read.landmarks => {
+            let found = landmark_tracks(frames.clone(), params, read, fps, &mut Silent)?;
+            (found.info.name, found.frames, found.image_size_px)
+        }
         Input::Frames(_) | Input::Images { .. } => return Ok(None),
     };
     let found = estimate_focal(model, &frames, neutral_frame, principal_px, image_size_px)
@@ -358,6 +365,11 @@ enum MarkerFrames {
 }
 
 impl MarkerSource {
+    /// The last frame's size at the input's scale (px).
+    fn image_size_px(&self) -> Option<[f32; 2]> {
+        self.current.as_ref().map(|f| [f.image.width() as f32 / f.scale, f.image.height() as f32 / f.scale])
+    }
+
     fn new(frames: MarkerFrames, tracking: ImageTracking, skip_bad_frames: bool) -> Self {
         let left = match &frames {
             MarkerFrames::Files { paths, .. } => Some(paths.len()),
@@ -506,9 +518,7 @@ impl Source {
     /// file was read with.
     fn image_size_px(&self) -> Option<[f32; 2]> {
         match self {
-            Source::Markers(source) => {
-                source.current.as_ref().map(|f| [f.image.width() as f32 / f.scale, f.image.height() as f32 / f.scale])
-            }
+            Source::Markers(source) => source.image_size_px(),
             Source::Tracks(reader) => reader.image_size_px().map(|[w, h]| [w as f32, h as f32]),
             Source::Frames(_) => None,
         }
@@ -555,21 +565,35 @@ pub fn landmark_tracks(
     read: &ReadOptions,
     fps: f32,
     progress: &mut dyn Progress,
-) -> Result<(Vec<FramePoints>, InputInfo, Vec<String>)> {
+) -> Result<LandmarkTracks> {
     let (frames, info) = image_frames(input)?;
     let tracking = ImageTracking::Landmarks(Box::new(frames::LandmarkTracking::new(params, fps)?));
     let mut source = MarkerSource::new(frames, tracking, read.skip_bad_frames);
     progress.start(source.left);
-    let mut found = Vec::new();
+    let (mut found, mut image_size_px) = (Vec::new(), None);
     while let Some(points) = source.next_frame()? {
         if progress.should_stop() {
             bail!("stopped at frame {}", points.frame);
         }
         found.push(points);
+        image_size_px = image_size_px.or_else(|| source.image_size_px());
         progress.advance(1);
     }
     progress.finish();
-    Ok((found, info, source.skipped))
+    Ok(LandmarkTracks { frames: found, info, skipped: source.skipped, image_size_px })
+}
+
+/// What [`landmark_tracks`] found.
+#[derive(Debug)]
+pub struct LandmarkTracks {
+    /// Per frame read, its landmarks (none on a frame without a face).
+    pub frames: Vec<FramePoints>,
+    /// The input.
+    pub info: InputInfo,
+    /// The frames skipped as unreadable.
+    pub skipped: Vec<String>,
+    /// The frames' size (px), as the first one read gives it.
+    pub image_size_px: Option<[f32; 2]>,
 }
 
 /// What the input is called and where it is.
