@@ -17,7 +17,8 @@
 //! With `--write-textured DIR` it writes the textured frames instead, for other tools (e.g.
 //! `tools/flow_compare.py`, which runs OpenCV's flow on them): per expression
 //! `DIR/EXPRESSION/frames/frame_NNNN.png`, the truth of every vertex in every frame
-//! (`truth_tracks.csv`) and the neutral frame's alone (`neutral.csv`), as tracks CSV.
+//! (`truth_tracks.csv`), the neutral frame's alone (`neutral.csv`) and the same ramp with the
+//! head turning (`turning_tracks.csv`, `HeadTurn::DEFAULT`), as tracks CSV.
 
 use anyhow::{Context, Result};
 use clap::Parser;
@@ -85,6 +86,8 @@ fn write_textured(
         let truth = test.ramp(expression)?;
         staging.write(&format!("{name}/truth_tracks.csv"), tracks(&truth).as_bytes())?;
         staging.write(&format!("{name}/neutral.csv"), tracks(&truth[..1]).as_bytes())?;
+        let turning = test.turning_ramp(expression, Some(HeadTurn::DEFAULT))?;
+        staging.write(&format!("{name}/turning_tracks.csv"), tracks(&turning).as_bytes())?;
     }
     staging.commit()?;
     eprintln!("wrote {} expressions' textured frames and truth to {}", EXPRESSIONS.len(), out.display());
