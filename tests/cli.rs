@@ -540,6 +540,14 @@ fn landmark_tracks_take_the_focal_length_their_turning_head_tells_and_the_affine
     let (ok, _, stderr) = estimate_in(&dir, &["--tracks", "turning.csv", "--out", "affine", "--focal-px", "affine"]);
     assert!(ok && !stderr.contains("focal length"), "{stderr}");
     assert_eq!(report(&dir.join("affine"))["head_pose"]["kind"], "affine");
+    // The 42 feature points alone hold none of the nose's and the face edge's stable points.
+    let model = muscle_face::default_model().unwrap();
+    let features: Vec<String> = model.features.points.iter().map(|p| p.vertex.to_string()).collect();
+    let sparse = real_track(12, |_, l| features.contains(&l.split(',').nth(1).unwrap().to_string()).then(|| l.into()));
+    std::fs::write(dir.join("sparse.csv"), sparse).unwrap();
+    let (ok, _, stderr) = estimate_in(&dir, &["--tracks", "sparse.csv", "--out", "sparse"]);
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("shows 0 of the nose's and the face edge's 20 stable points"), "{stderr}");
 }
 
 #[test]

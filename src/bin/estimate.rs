@@ -19,6 +19,7 @@
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use muscle_face::estimate::{EstimateParams, OneEuroParams};
+use muscle_face::fitting::{MIN_STABLE_POINTS, STABLE_VERTICES, Untold};
 use muscle_face::pipeline::folder::{self, OutputOptions};
 use muscle_face::pipeline::{Estimation, Input, Progress, ReadOptions};
 use muscle_face::refine::RefineParams;
@@ -245,15 +246,18 @@ fn auto_focal(
             eprintln!("focal length from the sequence: {focal:.0} px (principal point {x:.1}, {y:.1} px{whose})")
         }
         None => {
-            let (best_px, curve) = (found.estimate.best_px, &found.estimate.curve);
-            let why = if curve.get(1).is_some_and(|&(second_px, _)| best_px < second_px) {
-                format!(
+            let best_px = found.estimate.best_px;
+            let why = match found.estimate.untold {
+                Some(Untold::TooFewStablePoints { found }) => format!(
+                    "its neutral frame shows {found} of the nose's and the face edge's {} stable points, fewer than {MIN_STABLE_POINTS}",
+                    STABLE_VERTICES.len()
+                ),
+                Some(Untold::LeastAtShortest) => format!(
                     "its stable points fit ever better down to the shortest focal length tried, {best_px:.0} px: they move unlike one rigid head"
-                )
-            } else {
-                format!(
+                ),
+                Some(Untold::NoGain) | None => format!(
                     "its head hardly turns: the best, {best_px:.0} px, explains the points no better than a long lens"
-                )
+                ),
             };
             eprintln!("notice: the sequence does not tell the focal length ({why}); the affine head pose is used")
         }

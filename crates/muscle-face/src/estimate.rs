@@ -86,7 +86,7 @@ impl Default for EstimateParams {
             max_missing_feature_fraction: 0.1,
             interpolation_radius_cm: 3.0,
             interpolation_neighbours: 4,
-            min_stable_points: 6,
+            min_stable_points: crate::fitting::MIN_STABLE_POINTS,
             pose_shape_share: 0.7,
             pose_prior_weight: POSE_PRIOR_WEIGHT,
             focal_px: None,

@@ -491,6 +491,26 @@ impl RigidPose {
     }
 }
 
+/// Why a sequence does not tell its camera's focal length ([`FocalEstimate::untold`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Untold {
+    /// Its neutral frame shows fewer of [`STABLE_VERTICES`] than [`MIN_STABLE_POINTS`]
+    /// (sparse points such as the 42 feature points hold none of them).
+    TooFewStablePoints {
+        /// How many it shows.
+        found: usize,
+    },
+    /// The error is least at the shortest focal length tried, falling all the way there.
+    LeastAtShortest,
+    /// No focal length explains the points [`FOCAL_MIN_GAIN`] better than the longest.
+    NoGain,
+}
+
+/// The fewest stable points a frame's head pose is fitted to; with fewer it is fitted to
+/// every point, trimmed (`EstimateParams::min_stable_points`' default), and the focal length is
+/// not looked for.
+pub const MIN_STABLE_POINTS: usize = 6;
+
 /// What a sequence says of its camera's focal length ([`estimate_focal_px`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct FocalEstimate {
@@ -506,6 +526,8 @@ pub struct FocalEstimate {
     /// Per focal length tried, from the shortest, the rms image error of the stable points
     /// kept by the trimmed pose fits (px).
     pub curve: Vec<(f32, f32)>,
+    /// Why `focal_px` is `None`, when it is.
+    pub untold: Option<Untold>,
 }
 
 /// The focal lengths [`estimate_focal_px`] tries, as multiples of the image's diagonal: 0.5
@@ -602,11 +624,19 @@ pub fn estimate_focal_px(
     let (best_px, best_rms) = if refined_rms < curve[best].1 { (refined, refined_rms) } else { curve[best] };
     curve.sort_by(|x, y| x.0.total_cmp(&y.0));
     let longest_rms = curve.last().expect("candidates").1;
-    // A least residual at the shortest focal length tried is no minimum: points that move
-    // unlike a rigid head (a smile's cheeks pushing the face's edge out) are explained ever
-    // better by ever stronger perspective.
-    let told = best > 0 && best_rms.is_finite() && best_rms < FOCAL_MIN_GAIN * longest_rms;
-    FocalEstimate { focal_px: told.then_some(best_px), best_px, curve }
+    let found = STABLE_VERTICES.iter().filter(|v| frames[neutral].contains_key(v)).count();
+    let untold = if found < MIN_STABLE_POINTS {
+        Some(Untold::TooFewStablePoints { found })
+    } else if best == 0 {
+        // No minimum: points that move unlike a rigid head (a smile's cheeks pushing the
+        // face's edge out) are explained ever better by ever stronger perspective.
+        Some(Untold::LeastAtShortest)
+    } else if !best_rms.is_finite() || best_rms >= FOCAL_MIN_GAIN * longest_rms {
+        Some(Untold::NoGain)
+    } else {
+        None
+    };
+    FocalEstimate { focal_px: untold.is_none().then_some(best_px), best_px, curve, untold }
 }
 
 /// MediaPipe landmarks (canonical-mesh vertices) that facial expressions move least: the nose
