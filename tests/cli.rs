@@ -494,18 +494,9 @@ fn a_focal_length_needs_the_principal_point_and_is_reported() {
 /// A tracks CSV of py-feat's happiness on the model's face, ramped in 11 frames while the head
 /// turns (`OutOfModel::turning_ramp`), seen through the model's camera (600 px, 640×480).
 fn turning_happiness_track() -> String {
-    use muscle_face::out_of_model::{EXPRESSIONS, HeadTurn, OutOfModel};
+    use muscle_face::out_of_model::{EXPRESSIONS, HeadTurn, OutOfModel, tracks_csv};
     let model = muscle_face::default_model().unwrap();
-    let ramp = OutOfModel::of_model(&model).unwrap().turning_ramp(&EXPRESSIONS[0], Some(HeadTurn::DEFAULT)).unwrap();
-    let mut out = String::from("frame,index,x,y\n");
-    for (frame, points) in ramp.iter().enumerate() {
-        for (v, p) in points.iter().enumerate().take(468) {
-            if let Some(p) = p {
-                out.push_str(&format!("{frame},{v},{},{}\n", p.x, p.y));
-            }
-        }
-    }
-    out
+    tracks_csv(&OutOfModel::of_model(&model).unwrap().turning_ramp(&EXPRESSIONS[0], Some(HeadTurn::DEFAULT)).unwrap())
 }
 
 #[test]

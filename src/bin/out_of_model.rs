@@ -60,14 +60,6 @@ fn write_textured(
     let staging = muscle_face::output::Staging::new(out, &[], force, muscle_face::output::SYNTH_SCHEMA)?;
     let texture = muscle_face::out_of_model::skin_texture(model.camera.width_px(), model.camera.height_px());
     let mut renderer = render::Renderer::new(gpu::Backend::Cpu);
-    let tracks = |frames: &[Vec<Option<Vec2>>]| {
-        let mut csv = muscle_face::tracks::TRACKS_CSV_HEADER.to_string();
-        for (k, frame) in frames.iter().enumerate() {
-            csv +=
-                &muscle_face::tracks::tracks_csv_rows(k, (0u32..).zip(frame.iter().map(|p| p.map(|p| p.to_array()))));
-        }
-        csv
-    };
     for expression in EXPRESSIONS {
         let name = expression.name;
         staging.create_dir(&format!("{name}/frames"))?;
@@ -84,10 +76,11 @@ fn write_textured(
             staging.write(&format!("{name}/frames/frame_{k:04}.png"), &png)?;
         }
         let truth = test.ramp(expression)?;
-        staging.write(&format!("{name}/truth_tracks.csv"), tracks(&truth).as_bytes())?;
-        staging.write(&format!("{name}/neutral.csv"), tracks(&truth[..1]).as_bytes())?;
+        staging.write(&format!("{name}/truth_tracks.csv"), muscle_face::out_of_model::tracks_csv(&truth).as_bytes())?;
+        staging.write(&format!("{name}/neutral.csv"), muscle_face::out_of_model::tracks_csv(&truth[..1]).as_bytes())?;
         let turning = test.turning_ramp(expression, Some(HeadTurn::DEFAULT))?;
-        staging.write(&format!("{name}/turning_tracks.csv"), tracks(&turning).as_bytes())?;
+        staging
+            .write(&format!("{name}/turning_tracks.csv"), muscle_face::out_of_model::tracks_csv(&turning).as_bytes())?;
     }
     staging.commit()?;
     eprintln!("wrote {} expressions' textured frames and truth to {}", EXPRESSIONS.len(), out.display());

@@ -399,7 +399,12 @@ impl EditorApp {
                 Message::info(text)
             }
             Ok(JobOutcome::Sequence(Ok(mut timeline))) => {
-                let text = format!("opened {}: {} frames estimated", timeline.name, timeline.frames.len());
+                let mut text = format!("opened {}: {} frames estimated", timeline.name, timeline.frames.len());
+                if let Some(focal_px) = timeline.focal_px {
+                    text += &format!(
+                        ", the head turning in perspective (a focal length of {focal_px:.0} px, from the sequence)"
+                    );
+                }
                 // Estimated again after a correction: the matching stays in view.
                 let shown = self.state.timeline.as_ref().and_then(|t| t.markers.as_ref()).filter(|m| m.shown);
                 let source = shown.map(|m| m.source.clone());

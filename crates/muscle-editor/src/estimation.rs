@@ -290,6 +290,7 @@ pub fn open_sequence(
         .collect();
     let mut timeline = Timeline::new(name, fps, frames, missing);
     timeline.markers = markers;
+    timeline.focal_px = params.focal_px;
     Ok(timeline)
 }
 

@@ -392,3 +392,31 @@ fn bad_photographs_and_sequences_get_a_message_not_a_panic() {
     let message = harness.state().state().message.clone().expect("a message");
     assert!(message.text.contains("no such file or folder"), "{}", message.text);
 }
+
+#[test]
+fn a_landmark_file_whose_head_turns_opens_with_the_focal_length_it_tells() {
+    use muscle_face::out_of_model::{EXPRESSIONS, HeadTurn, OutOfModel};
+    let folder = scratch_folder("turning");
+    let (model, _) = model_and_presets();
+    // py-feat's happiness on the model's face with the head turning, seen through the model's
+    // 600 px camera, as MediaPipe-numbered tracks.
+    let ramp = OutOfModel::of_model(model).unwrap().turning_ramp(&EXPRESSIONS[0], Some(HeadTurn::DEFAULT)).unwrap();
+    let turning = folder.join("turning.csv");
+    std::fs::write(&turning, muscle_face::out_of_model::tracks_csv(&ramp)).unwrap();
+    let dialog = ScriptedDialog::default();
+    let mut harness = editor(&dialog);
+    open_file(&mut harness, &dialog, "Open sequence", &turning);
+    wait_until_done(&mut harness);
+    let focal = harness.state().state().timeline.as_ref().expect("opened").focal_px.expect("told");
+    assert!((focal / 600.0 - 1.0).abs() < 0.25, "{focal} px");
+    let message = harness.state().state().message.clone().expect("a message");
+    assert!(message.text.contains("perspective"), "{}", message.text);
+    // The shipped smile's head hardly turns: the affine camera, and the message does not say
+    // otherwise.
+    let smile = muscle_face::assets::checkout_dir().join("samples/real-smile-mediapipe-landmarks.csv");
+    open_file(&mut harness, &dialog, "Open sequence", &smile);
+    wait_until_done(&mut harness);
+    assert_eq!(harness.state().state().timeline.as_ref().expect("opened").focal_px, None);
+    let message = harness.state().state().message.clone().expect("a message");
+    assert!(!message.text.contains("perspective"), "{}", message.text);
+}

@@ -317,6 +317,16 @@ pub fn rgb_image(rendered: &render::RenderedImage) -> Result<image::RgbImage> {
         .ok_or_else(|| anyhow::anyhow!("a rendered frame is not width × height pixels"))
 }
 
+/// A ramp's faces in the image (from [`OutOfModel::ramp`] or [`OutOfModel::turning_ramp`]) as
+/// a tracks CSV (`frame,index,x,y`, frames from 0, every vertex it places).
+pub fn tracks_csv(ramp: &[Vec<Option<Vec2>>]) -> String {
+    let mut csv = crate::tracks::TRACKS_CSV_HEADER.to_string();
+    for (k, frame) in ramp.iter().enumerate() {
+        csv += &crate::tracks::tracks_csv_rows(k, (0u32..).zip(frame.iter().map(|p| p.map(|p| p.to_array()))));
+    }
+    csv
+}
+
 /// A ramp's faces in the image (from [`OutOfModel::ramp`]) as the estimator's input, frame
 /// by frame from 0: the points of the vertices `keep` accepts (all of them, or the feature
 /// points only).

@@ -47,6 +47,10 @@ pub struct Timeline {
     pub smoothing_frames: f32,
     /// How the neutral frame's markers were matched, for a sequence of marker frames.
     pub markers: Option<MarkerMatching>,
+    /// The camera's focal length (px) the estimate took its rigid head pose through, when a
+    /// landmark file's turning head told it (`pipeline::focal_from_landmarks`); `None`: the
+    /// affine camera.
+    pub focal_px: Option<f32>,
     smoothed: Vec<MuscleVector>,
 }
 
@@ -81,7 +85,18 @@ impl Timeline {
     /// A timeline of `frames` (at least one) at `fps`, at its first frame, not smoothed.
     pub fn new(name: String, fps: f32, frames: Vec<TimelineFrame>, missing: Vec<(usize, usize, String)>) -> Self {
         let smoothed = frames.iter().map(|f| f.estimated.clone()).collect();
-        Self { name, fps, frames, missing, current: 0, playing: false, smoothing_frames: 0.0, markers: None, smoothed }
+        Self {
+            name,
+            fps,
+            frames,
+            missing,
+            current: 0,
+            playing: false,
+            smoothing_frames: 0.0,
+            markers: None,
+            focal_px: None,
+            smoothed,
+        }
     }
 
     /// The vector of frame `index`: its edit, or its estimate smoothed.
