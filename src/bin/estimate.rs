@@ -331,7 +331,7 @@ fn landmarks_only(args: &Args, input: String, params: landmarks::TrackerParams, 
     let read = ReadOptions { skip_bad_frames: args.skip_bad_frames, ..ReadOptions::default() };
     let mut bar = Bar(indicatif::ProgressBar::hidden());
     let muscle_face::pipeline::LandmarkTracks { frames, info, skipped, .. } =
-        muscle_face::pipeline::landmark_tracks(input, params, &read, args.fps, &mut bar)?;
+        muscle_face::pipeline::landmark_tracks(input, params, &read, args.fps, &|_| {}, &mut bar)?;
     let out_dir = args.out.clone().unwrap_or_else(|| info.default_out.clone());
     let inputs: Vec<&std::path::Path> = info.paths.iter().map(PathBuf::as_path).collect();
     let staging =

@@ -171,9 +171,16 @@ pub fn focal_from_landmarks(
         max_gap_frames: read.max_gap_frames,
         ..ReadLimits::new(model.face.tissue.surface_count())
     };
+    // The search reads the stable vertices of every frame, and the neutral frame's extent.
+    let thin = |frame: &mut FramePoints| {
+        if frame.frame != neutral_frame {
+            frame.points_px.retain(|v, _| crate::fitting::STABLE_VERTICES.contains(v));
+        }
+    };
     let read_all = |mut reader: TracksReader| -> Result<Vec<FramePoints>> {
         let mut frames = Vec::new();
-        while let Some(frame) = reader.next_frame()? {
+        while let Some(mut frame) = reader.next_frame()? {
+            thin(&mut frame);
             frames.push(frame);
         }
         Ok(frames)
@@ -183,11 +190,11 @@ pub fn focal_from_landmarks(
         Input::Tracks(path) => {
             (path.display().to_string(), read_all(TracksReader::open(path, limits)?)?, size(read.image_size_px))
         }
-        Input::OpenFace(path) => (
-            path.display().to_string(),
-            tracks::read_openface(path, limits, read.min_openface_confidence)?,
-            size(read.image_size_px),
-        ),
+        Input::OpenFace(path) => {
+            let mut frames = tracks::read_openface(path, limits, read.min_openface_confidence)?;
+            frames.iter_mut().for_each(thin);
+            (path.display().to_string(), frames, size(read.image_size_px))
+        }
         Input::BuiltInTrack => {
             let track = crate::assets::Assets::from_env().read(crate::assets::REAL_TRACK)?;
             let reader = Box::new(std::io::Cursor::new(track.bytes));
@@ -195,9 +202,13 @@ pub fn focal_from_landmarks(
             let frames = read_all(TracksReader::from_reader(&PathBuf::from(&track.name), reader, limits)?)?;
             (track.name, frames, size(Some(crate::assets::REAL_TRACK_SIZE_PX)))
         }
-        Input::Points { name, frames } => (name.clone(), frames.clone(), size(read.image_size_px)),
+        Input::Points { name, frames } => {
+            let mut frames = frames.clone();
+            frames.iter_mut().for_each(thin);
+            (name.clone(), frames, size(read.image_size_px))
+        }
         Input::Frames(frames) if let Some(params) = read.landmarks => {
-            let found = landmark_tracks(frames.clone(), params, read, fps, &mut Silent)?;
+            let found = landmark_tracks(frames.clone(), params, read, fps, &thin, &mut Silent)?;
             (found.info.name, found.frames, found.image_size_px)
         }
         Input::Frames(_) | Input::Images { .. } => return Ok(None),
@@ -557,13 +568,15 @@ fn image_frames(input: String) -> Result<(MarkerFrames, InputInfo)> {
 
 /// MediaPipe's landmarks of every frame of `input` (a folder or glob of frames, or a video),
 /// without estimating anything (`estimate --landmarks-only`): per frame its 468 points, none
-/// on a frame without a face; `fps` times the frames for the filter. Frames that cannot be
-/// read stop the run, or are skipped and named with `read.skip_bad_frames`.
+/// on a frame without a face, each frame passed through `keep` as it is found (to drop the
+/// points a caller does not need); `fps` times the frames for the filter. Frames that cannot
+/// be read stop the run, or are skipped and named with `read.skip_bad_frames`.
 pub fn landmark_tracks(
     input: String,
     params: landmarks::TrackerParams,
     read: &ReadOptions,
     fps: f32,
+    keep: &dyn Fn(&mut FramePoints),
     progress: &mut dyn Progress,
 ) -> Result<LandmarkTracks> {
     let (frames, info) = image_frames(input)?;
@@ -571,10 +584,11 @@ pub fn landmark_tracks(
     let mut source = MarkerSource::new(frames, tracking, read.skip_bad_frames);
     progress.start(source.left);
     let (mut found, mut image_size_px) = (Vec::new(), None);
-    while let Some(points) = source.next_frame()? {
+    while let Some(mut points) = source.next_frame()? {
         if progress.should_stop() {
             bail!("stopped at frame {}", points.frame);
         }
+        keep(&mut points);
         found.push(points);
         image_size_px = image_size_px.or_else(|| source.image_size_px());
         progress.advance(1);
