@@ -541,6 +541,31 @@ fn landmark_tracks_take_the_focal_length_their_turning_head_tells_and_the_affine
     assert!(stderr.contains("shows 0 of the nose's and the face edge's 20 stable points"), "{stderr}");
 }
 
+#[cfg(unix)]
+#[test]
+fn tracks_from_a_pipe_are_read_once_with_the_affine_camera() {
+    let dir = scratch("pipe");
+    let pipe = dir.join("tracks.csv");
+    assert!(Command::new("mkfifo").arg(&pipe).status().expect("mkfifo runs").success());
+    let track = real_track(12, |_, l| Some(l.into()));
+    let writer = {
+        let pipe = pipe.clone();
+        std::thread::spawn(move || std::fs::write(pipe, track))
+    };
+    let (ok, _, stderr) = estimate_in(&dir, &["--tracks", "tracks.csv", "--out", "out"]);
+    writer.join().unwrap().unwrap();
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("not a file that can be read twice"), "{stderr}");
+    assert_eq!(report(&dir.join("out"))["head_pose"]["kind"], "affine");
+    // Asked for, the search is refused before anything is read.
+    let (ok, code, stderr) = estimate_in(&dir, &["--tracks", "tracks.csv", "--out", "auto", "--focal-px", "auto"]);
+    assert!(
+        !ok && code == Some(1) && stderr.contains("tracks.csv") && stderr.contains("--focal-px affine"),
+        "{stderr}"
+    );
+    assert!(!dir.join("auto").exists());
+}
+
 #[test]
 fn frames_followed_by_flow_need_the_neutral_frames_points_inside_it() {
     let dir = scratch("flow");

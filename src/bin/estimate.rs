@@ -436,10 +436,28 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         landmarks_if_no_markers: (!args.flow).then_some(tracker_params),
     };
     let landmark_tracks = matches!(input, Input::Tracks(_) | Input::OpenFace(_) | Input::BuiltInTrack);
-    let auto = match args.focal_px {
-        Some(Focal::Auto) => true,
-        None => landmark_tracks,
-        Some(Focal::Px(_) | Focal::Affine) => false,
+    // The search reads a tracks file before the estimate does: a pipe can be read once.
+    let once = match &input {
+        Input::Tracks(path) | Input::OpenFace(path) => (path.exists() && !path.is_file()).then_some(path),
+        _ => None,
+    };
+    let auto = match (args.focal_px, once) {
+        (Some(Focal::Auto), Some(path)) => {
+            bail!(
+                "--focal-px auto reads the tracks twice, and {} is not a file that can be: give --focal-px affine or a number of pixels",
+                path.display()
+            )
+        }
+        (Some(Focal::Auto), None) => true,
+        (None, Some(path)) => {
+            eprintln!(
+                "notice: {} is not a file that can be read twice (a pipe?): the focal length is not looked for, and the affine head pose is used",
+                path.display()
+            );
+            false
+        }
+        (None, None) => landmark_tracks,
+        (Some(Focal::Px(_) | Focal::Affine), _) => false,
     };
     let camera = match args.focal_px {
         Some(Focal::Px(focal)) => Some((focal, args.principal_px)),
