@@ -94,6 +94,23 @@ impl Default for ReadOptions {
     }
 }
 
+/// The limits a tracks input of `model`'s face is read with under `read`.
+fn read_limits(model: &Model, read: &ReadOptions) -> ReadLimits {
+    ReadLimits {
+        image_size_px: read.image_size_px,
+        max_gap_frames: read.max_gap_frames,
+        ..ReadLimits::new(model.face.tissue.surface_count())
+    }
+}
+
+/// A reader of the shipped real landmark track (its image size known) and its name.
+fn built_in_track(limits: ReadLimits) -> Result<(TracksReader, String)> {
+    let track = crate::assets::Assets::from_env().read(crate::assets::REAL_TRACK)?;
+    let limits = ReadLimits { image_size_px: Some(crate::assets::REAL_TRACK_SIZE_PX), ..limits };
+    let reader = Box::new(std::io::Cursor::new(track.bytes));
+    Ok((TracksReader::from_reader(&PathBuf::from(&track.name), reader, limits)?, track.name))
+}
+
 /// Why a sequence has no neutral frame `neutral`: `before` frames come before where it would
 /// be, and the frame after it is `after` (none: the input ends first).
 fn neutral_absent(neutral: usize, before: usize, after: Option<usize>) -> String {
@@ -113,8 +130,8 @@ fn neutral_absent(neutral: usize, before: usize, after: Option<usize>) -> String
 /// (px). Without the image size, the search's scale is twice the neutral face's extent (the
 /// diagonal of its points' bounding box) and, without a principal point either, the principal
 /// point is the centre of that box: a face in the middle of the picture. On a real sequence
-/// whose face sits 120 px right of and 40 px below the centre of its 640×360 frames, that guess
-/// found 695 px where the true centre found 822 px, and the regenerated face came 2.39 px from
+/// whose face sits 118 px right of and 37 px below the centre of its 640×360 frames, that guess
+/// found 690 px where the true centre found 822 px, and the regenerated face came 2.39 px from
 /// the landmarks against 2.43 (`WolfgangLanger_Pexels.mp4`, 472 frames).
 pub fn estimate_focal(
     model: &Model,
@@ -166,11 +183,7 @@ pub fn focal_from_landmarks(
     principal_px: Option<[f32; 2]>,
     fps: f32,
 ) -> Result<Option<FocalFinding>> {
-    let limits = ReadLimits {
-        image_size_px: read.image_size_px,
-        max_gap_frames: read.max_gap_frames,
-        ..ReadLimits::new(model.face.tissue.surface_count())
-    };
+    let limits = read_limits(model, read);
     // The search reads the stable vertices of every frame, and the neutral frame's extent.
     let thin = |frame: &mut FramePoints| {
         if frame.frame != neutral_frame {
@@ -196,11 +209,8 @@ pub fn focal_from_landmarks(
             (path.display().to_string(), frames, size(read.image_size_px))
         }
         Input::BuiltInTrack => {
-            let track = crate::assets::Assets::from_env().read(crate::assets::REAL_TRACK)?;
-            let reader = Box::new(std::io::Cursor::new(track.bytes));
-            let limits = ReadLimits { image_size_px: Some(crate::assets::REAL_TRACK_SIZE_PX), ..limits };
-            let frames = read_all(TracksReader::from_reader(&PathBuf::from(&track.name), reader, limits)?)?;
-            (track.name, frames, size(Some(crate::assets::REAL_TRACK_SIZE_PX)))
+            let (reader, name) = built_in_track(limits)?;
+            (name, read_all(reader)?, size(Some(crate::assets::REAL_TRACK_SIZE_PX)))
         }
         Input::Points { name, frames } => {
             let mut frames = frames.clone();
@@ -650,11 +660,7 @@ impl Estimation {
         if !(read.flow_mask_radius_cm >= 0.0 && read.flow_mask_radius_cm.is_finite()) {
             bail!("the flow's mask radius {} cm must be 0 or more", read.flow_mask_radius_cm);
         }
-        let limits = ReadLimits {
-            image_size_px: read.image_size_px,
-            max_gap_frames: read.max_gap_frames,
-            ..ReadLimits::new(model.face.tissue.surface_count())
-        };
+        let limits = read_limits(&model, read);
         let markers = |frames: MarkerFrames| -> Result<Source> {
             let tracking = match &read.flow_neutral_points {
                 None if let Some(landmarks) = read.landmarks => {
@@ -722,17 +728,13 @@ impl Estimation {
                 (markers(MarkerFrames::Memory(frames.into()))?, info)
             }
             Input::BuiltInTrack => {
-                let assets = crate::assets::Assets::from_env();
-                let track = assets.read(crate::assets::REAL_TRACK)?;
-                let limits = ReadLimits { image_size_px: Some(crate::assets::REAL_TRACK_SIZE_PX), ..limits };
-                let name = PathBuf::from(&track.name);
-                let reader = Box::new(std::io::Cursor::new(track.bytes));
+                let (reader, name) = built_in_track(limits)?;
                 let info = InputInfo {
-                    name: track.name.clone(),
+                    name,
                     default_out: PathBuf::from("out/real-smile"),
-                    paths: assets.path(crate::assets::REAL_TRACK).into_iter().collect(),
+                    paths: crate::assets::Assets::from_env().path(crate::assets::REAL_TRACK).into_iter().collect(),
                 };
-                (Source::Tracks(TracksReader::from_reader(&name, reader, limits)?), info)
+                (Source::Tracks(reader), info)
             }
         };
         let input_name = &info.name;
