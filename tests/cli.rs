@@ -461,6 +461,8 @@ fn numeric_options_out_of_their_range_are_refused() {
         ("--focal-px", "-600"),
         ("--swap-markers", "287"),
         ("--swap-markers", "287:lip"),
+        ("--passes", "0"),
+        ("--passes", "-1"),
     ] {
         let (ok, code, stderr) = estimate_in(&dir, &["--tracks", "t.csv", "--out", "out", "--smooth", option, value]);
         assert!(!ok && code == Some(2), "{option} {value}: {stderr}");

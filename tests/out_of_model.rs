@@ -91,6 +91,18 @@ fn given_every_point_the_regenerated_happiness_beats_no_motion_and_head_only() {
 }
 
 #[test]
+fn a_second_refine_and_settle_round_regenerates_happiness_nearer_the_truth() {
+    let (one, ..) = happiness_given_every_point(&EstimateParams::default());
+    let two_rounds = EstimateParams {
+        refinement: Some(RefineParams { passes: 2, ..RefineParams::default() }),
+        ..EstimateParams::default()
+    };
+    let (two, ..) = happiness_given_every_point(&two_rounds);
+    println!("one round {one:.3} px, two {two:.3} px");
+    assert!(two < 0.95 * one, "{two} against {one}");
+}
+
+#[test]
 fn given_every_point_fitting_them_all_beats_fitting_the_feature_points_alone() {
     let (dense, ..) = happiness_given_every_point(&EstimateParams::default());
     let sparse_params = EstimateParams {

@@ -122,6 +122,17 @@ struct Args {
     /// MediaPipe's 468 landmarks the refinement fits all of them by default).
     #[arg(long, conflicts_with = "network_only")]
     feature_points_only: bool,
+    /// Refine-and-settle rounds per frame: each round after the first refines the muscle
+    /// vector again from the face the last one settled to, and settles again: nearer the
+    /// measured points, slower (on the shipped track 1.9 times the solver's steps for 2).
+    #[arg(
+        long,
+        default_value_t = 1,
+        value_parser = clap::value_parser!(u32).range(1..),
+        allow_negative_numbers = true,
+        conflicts_with = "network_only"
+    )]
+    passes: u32,
     /// Frames per second of the input (for the filter's time constants and the report).
     #[arg(long, default_value_t = 30.0, value_parser = parse_fps, allow_negative_numbers = true)]
     fps: f32,
@@ -474,6 +485,7 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
             } else {
                 RefineParams::default().other_points_weight
             },
+            passes: args.passes as usize,
             ..RefineParams::default()
         }),
         focal_px: camera.map(|(focal, _)| focal),

@@ -28,6 +28,7 @@ use muscle_face::out_of_model::{
     EXPRESSIONS, Followed, HeadTurn, OutOfModel, head_only, mean_distance_px, motion_error_ratio,
 };
 use muscle_face::pipeline::{Estimated, EstimatedFrame, Estimation, Input, ReadOptions, Silent};
+use muscle_face::refine::RefineParams;
 
 #[derive(Parser, Debug)]
 #[command(about = "The estimator on expressions its own model did not make")]
@@ -43,6 +44,9 @@ struct Args {
     /// --network-only`), instead of refining it against the measured points.
     #[arg(long)]
     network_only: bool,
+    /// Refine-and-settle rounds per frame (`estimate --passes`).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..), conflicts_with = "network_only")]
+    passes: u32,
     /// The frames without markers: each feature point moves as the mean motion of the points
     /// followed within this radius (cm; `estimate --flow-mask-cm`).
     #[arg(long, value_name = "CM", default_value_t = 0.0)]
@@ -131,7 +135,8 @@ fn main() -> Result<()> {
     let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("notice: {notice}"))?;
     let feature_vertices: Vec<u32> = model.features.points.iter().map(|p| p.vertex).collect();
     let defaults = EstimateParams {
-        refinement: if args.network_only { None } else { EstimateParams::default().refinement },
+        refinement: (!args.network_only)
+            .then(|| RefineParams { passes: args.passes as usize, ..RefineParams::default() }),
         ..EstimateParams::default()
     };
     println!(

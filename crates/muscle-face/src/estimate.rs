@@ -135,6 +135,7 @@ impl EstimateParams {
                 "above 0",
             )?;
             check((0.0..=1.0).contains(&refinement.secant_retention), "refinement secant_retention", "from 0 to 1")?;
+            check(refinement.passes >= 1, "refinement passes", "1 or above")?;
             check(
                 refinement.other_points_weight.is_finite() && refinement.other_points_weight >= 0.0,
                 "refinement other_points_weight",
@@ -598,7 +599,8 @@ impl Sequence {
     /// before) and settled from there, moved where the frame's jaw carries the skin
     /// ([`Face::carried_state`]); each settle then corrects the refinement's response.
     /// Results therefore depend a little on how frames are batched: a batch's later frames
-    /// are refined from further away.
+    /// are refined from further away. With [`RefineParams::passes`] above 1, each further
+    /// round refines every frame again from its own settled state and settles from there.
     pub fn frames(&mut self, inputs: &[FrameInput]) -> Result<Vec<FrameResult>, EstimateError> {
         if inputs.is_empty() {
             return Ok(Vec::new());
@@ -609,47 +611,101 @@ impl Sequence {
             muscles: MuscleVector::neutral(&self.model.face.layout),
             features_px: vec![Vec2::ZERO; self.refinement.vertices().len()],
         });
+        let passes = self.params.refinement.map_or(1, |r| r.passes);
         let pose_shape_cm = self.pose_shape_cm(&anchor.state);
-        let prepared: Vec<Prepared> = inputs.iter().map(|input| self.prepare(input, &anchor, &pose_shape_cm)).collect();
-        let drives: Vec<Drive> = prepared.iter().map(|p| self.model.face.drive(&p.muscles)).collect();
+        let mut prepared: Vec<Prepared> =
+            inputs.iter().map(|input| self.prepare(input, &anchor, &pose_shape_cm, passes == 1)).collect();
         // Each frame starts where its jaw carries the skin: from the last settled state, or in
         // the first batch from rest.
-        let mut states: Vec<TissueState> = match &previous {
-            Some(previous) => {
-                let from = self.model.face.drive(&previous.muscles);
-                drives.iter().map(|d| self.model.face.carried_state(&previous.state, &from, d)).collect()
-            }
-            None => drives.iter().map(|d| self.model.face.start_state(d)).collect(),
+        let starts: Vec<(&TissueState, &MuscleVector)> = match &previous {
+            Some(previous) => vec![(&previous.state, &previous.muscles); inputs.len()],
+            None => Vec::new(),
         };
-        let reports = match self.solver.settle_batch(&mut states, &drives) {
-            Ok(reports) => reports,
-            Err(source) => {
+        let (mut settled, mut steps) = match self.settle(inputs, &prepared, &starts) {
+            Ok(settled) => settled,
+            Err(error) => {
                 self.state = previous;
-                let frame = source.simulation().map_or(inputs[0].frame, |b| inputs[b].frame);
-                return Err(EstimateError::Solve { frame, source });
+                return Err(error);
             }
         };
-        let mut settled: Vec<Anchor> = states
-            .into_iter()
-            .zip(&prepared)
-            .map(|(state, p)| {
-                let features_px = self.feature_displacements_px(&state);
-                Anchor { state, muscles: p.muscles.clone(), features_px }
-            })
-            .collect();
         if self.params.refinement.is_some() {
             let settles: Vec<(&MuscleVector, &[Vec2])> =
                 settled.iter().map(|s| (&s.muscles, s.features_px.as_slice())).collect();
             self.refinement.learn(&anchor.muscles, &anchor.features_px, &settles);
         }
+        for pass in 2..=passes {
+            for ((p, s), input) in prepared.iter_mut().zip(&settled).zip(inputs) {
+                p.muscles = self.refinement.refine(&p.network, &s.muscles, &s.features_px, &p.measured_px);
+                if pass == passes {
+                    self.smooth(&mut p.muscles, input.time_s);
+                }
+            }
+            let starts: Vec<(&TissueState, &MuscleVector)> = settled.iter().map(|s| (&s.state, &s.muscles)).collect();
+            let (next, next_steps) = match self.settle(inputs, &prepared, &starts) {
+                Ok(next) => next,
+                Err(error) => {
+                    self.state = previous;
+                    return Err(error);
+                }
+            };
+            for (from, to) in settled.iter().zip(&next) {
+                self.refinement.learn(&from.muscles, &from.features_px, &[(&to.muscles, to.features_px.as_slice())]);
+            }
+            for (steps, more) in steps.iter_mut().zip(next_steps) {
+                *steps += more;
+            }
+            settled = next;
+        }
         let results = inputs
             .iter()
             .zip(prepared)
-            .zip(settled.iter().zip(&reports))
-            .map(|((input, prepared), (a, report))| self.finish(input, prepared, &a.state, report.steps))
+            .zip(settled.iter().zip(&steps))
+            .map(|((input, prepared), (a, &steps))| self.finish(input, prepared, &a.state, steps))
             .collect::<Vec<FrameResult>>();
         self.state = settled.pop();
         Ok(results)
+    }
+
+    /// Settles each frame's prepared vector, as one batch, from its start: the settled state
+    /// of the vector beside it, moved where the frame's jaw carries the skin, or from rest
+    /// when `starts` is empty. The settled states and the steps each took.
+    fn settle(
+        &mut self,
+        inputs: &[FrameInput],
+        prepared: &[Prepared],
+        starts: &[(&TissueState, &MuscleVector)],
+    ) -> Result<(Vec<Anchor>, Vec<u32>), EstimateError> {
+        let face = &self.model.face;
+        let drives: Vec<Drive> = prepared.iter().map(|p| face.drive(&p.muscles)).collect();
+        let mut states: Vec<TissueState> = if starts.is_empty() {
+            drives.iter().map(|d| face.start_state(d)).collect()
+        } else {
+            drives
+                .iter()
+                .zip(starts)
+                .map(|(d, (state, muscles))| face.carried_state(state, &face.drive(muscles), d))
+                .collect()
+        };
+        let reports = self.solver.settle_batch(&mut states, &drives).map_err(|source| {
+            let frame = source.simulation().map_or(inputs[0].frame, |b| inputs[b].frame);
+            EstimateError::Solve { frame, source }
+        })?;
+        let settled = states
+            .into_iter()
+            .zip(prepared)
+            .map(|(state, p)| {
+                let features_px = self.feature_displacements_px(&state);
+                Anchor { state, muscles: p.muscles.clone(), features_px }
+            })
+            .collect();
+        Ok((settled, reports.iter().map(|r| r.steps).collect()))
+    }
+
+    /// Runs the muscle curves' filter, when smoothing is on, on a frame's vector.
+    fn smooth(&mut self, muscles: &mut MuscleVector, time_s: f32) {
+        if let Some(smoother) = &mut self.smoother {
+            smoother.filter(muscles, time_s);
+        }
     }
 
     /// The shape the head pose is fitted to: the pose's rest shape moved by
@@ -702,8 +758,9 @@ impl Sequence {
     }
 
     /// Head pose and muscle vector of one frame: the networks' estimate, refined from
-    /// `anchor` (see [`crate::refine`]) and smoothed; the pose fitted to `pose_shape_cm`.
-    fn prepare(&mut self, input: &FrameInput, anchor: &Anchor, pose_shape_cm: &[[f32; 3]]) -> Prepared {
+    /// `anchor` (see [`crate::refine`]) and, with `smooth`, smoothed; the pose fitted to
+    /// `pose_shape_cm`.
+    fn prepare(&mut self, input: &FrameInput, anchor: &Anchor, pose_shape_cm: &[[f32; 3]], smooth: bool) -> Prepared {
         let points: BTreeMap<u32, Vec2> = input.points.iter().map(|(&v, &p)| (v, Vec2::from(p))).collect();
         let pose_points = self.with_stable_stand_ins(&points);
         let pose =
@@ -723,8 +780,9 @@ impl Sequence {
         // one) moves with its measured neighbours.
         let displacement = |v: u32| measured(v).or_else(|| interpolated(v)).unwrap_or(Vec2::ZERO);
         let network = self.model.estimator.estimate(&self.model.face, &self.axes, displacement);
+        let mut measured_px = Vec::new();
         let mut muscles = if self.params.refinement.is_some() {
-            let measured_px: Vec<Vec2> =
+            measured_px =
                 self.refinement
                     .vertices()
                     .iter()
@@ -735,12 +793,12 @@ impl Sequence {
                     .collect();
             self.refinement.refine(&network, &anchor.muscles, &anchor.features_px, &measured_px)
         } else {
-            network
+            network.clone()
         };
-        if let Some(smoother) = &mut self.smoother {
-            smoother.filter(&mut muscles, input.time_s);
+        if smooth {
+            self.smooth(&mut muscles, input.time_s);
         }
-        Prepared { muscles, head_motion }
+        Prepared { muscles, head_motion, network, measured_px }
     }
 
     /// The regenerated face of one frame, in the input image, and its error.
@@ -822,6 +880,11 @@ struct Prepared {
     /// The vector settled: refined and smoothed.
     muscles: MuscleVector,
     head_motion: HeadMotion,
+    /// The networks' estimate: the refinement's prior.
+    network: MuscleVector,
+    /// The measured displacements the refinement fits (px, in its vertex order; empty
+    /// without refinement).
+    measured_px: Vec<Vec2>,
 }
 
 /// Parameters of the One-Euro filter (Casiez, Roussel, Vogel 2012) on muscle curves.

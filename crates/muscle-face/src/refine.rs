@@ -44,11 +44,25 @@ pub struct RefineParams {
     /// the feature points alone. A point a later frame misses keeps its prediction from the
     /// last settled state, so it pulls toward no change.
     pub other_points_weight: f32,
+    /// Refine-and-settle rounds per frame: each round after the first refines again from the
+    /// state the last one settled to (nearer than the batch's anchor, so J's first-order
+    /// prediction misses less) and settles from there. Measured (`out_of_model`, all 468
+    /// points frontal; the shipped real track, `tools/score_tracks.py`; steps a frame on the
+    /// latter): 1 round 1.57 px, 1.761 px, 123.9 steps; 2 rounds 1.49, 1.715, 235.0; 3 rounds
+    /// 1.48, 1.702, 363.9.
+    pub passes: usize,
 }
 
 impl Default for RefineParams {
     fn default() -> Self {
-        Self { prior_weight: 0.05, sweeps: 40, min_secant_step: 0.02, secant_retention: 0.99, other_points_weight: 1.0 }
+        Self {
+            prior_weight: 0.05,
+            sweeps: 40,
+            min_secant_step: 0.02,
+            secant_retention: 0.99,
+            other_points_weight: 1.0,
+            passes: 1,
+        }
     }
 }
 

@@ -297,6 +297,7 @@ pub fn write_folder(
         "frames_per_second": rows.len() as f64 / frames_s.max(1e-9),
         "smoothing": params.smoothing.is_some(),
         "refined": params.refinement.is_some(),
+        "refine_passes": params.refinement.map_or(0, |r| r.passes),
         "head_pose": match params.focal_px.zip(params.principal_px) {
             Some((focal_px, principal_px)) => serde_json::json!({"kind": "rigid, perspective", "focal_px": focal_px, "principal_px": principal_px}),
             None => serde_json::json!({"kind": "affine"}),
