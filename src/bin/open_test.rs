@@ -17,6 +17,7 @@ use glam::Vec2;
 use mlp::SplitMix64;
 use muscle_face::estimate::EstimateParams;
 use muscle_face::pipeline::{Estimation, Event, Input, ReadOptions};
+use muscle_face::refine::RefineParams;
 use muscle_face::synthetic::{
     Blur, Curve, DEFAULT_HEAD_PIVOT_CM, Generator, HeadPose, Keyframe, MarkerStyle, SequenceSpec, head_sway, mix,
 };
@@ -33,6 +34,9 @@ struct Args {
     /// Take the region networks' estimate as it is, as the paper does (no refinement).
     #[arg(long)]
     network_only: bool,
+    /// Refine-and-settle rounds per frame (`estimate --passes`).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..), conflicts_with = "network_only")]
+    passes: u32,
 }
 
 /// The paper's Table 2, marker position error (px) on a real person.
@@ -50,7 +54,8 @@ fn main() -> Result<()> {
     let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("notice: {notice}"))?;
     let mut generator = Generator::new((**face).clone(), model.camera, backend);
     let params = EstimateParams {
-        refinement: if args.network_only { None } else { EstimateParams::default().refinement },
+        refinement: (!args.network_only)
+            .then(|| RefineParams { passes: args.passes as usize, ..RefineParams::default() }),
         ..EstimateParams::default()
     };
     let neutral = MuscleVector::neutral(&face.layout);
