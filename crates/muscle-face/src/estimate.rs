@@ -606,56 +606,13 @@ impl Sequence {
             return Ok(Vec::new());
         }
         let previous = self.state.take();
-        let anchor = previous.clone().unwrap_or_else(|| Anchor {
-            state: TissueState::at_rest(&self.model.face.tissue),
-            muscles: MuscleVector::neutral(&self.model.face.layout),
-            features_px: vec![Vec2::ZERO; self.refinement.vertices().len()],
-        });
-        let passes = self.params.refinement.map_or(1, |r| r.passes);
-        let pose_shape_cm = self.pose_shape_cm(&anchor.state);
-        let mut prepared: Vec<Prepared> =
-            inputs.iter().map(|input| self.prepare(input, &anchor, &pose_shape_cm, passes == 1)).collect();
-        // Each frame starts where its jaw carries the skin: from the last settled state, or in
-        // the first batch from rest.
-        let starts: Vec<(&TissueState, &MuscleVector)> = match &previous {
-            Some(previous) => vec![(&previous.state, &previous.muscles); inputs.len()],
-            None => Vec::new(),
-        };
-        let (mut settled, mut steps) = match self.settle(inputs, &prepared, &starts) {
-            Ok(settled) => settled,
+        let Rounds { prepared, mut settled, steps } = match self.rounds(inputs, previous.as_ref()) {
+            Ok(rounds) => rounds,
             Err(error) => {
                 self.state = previous;
                 return Err(error);
             }
         };
-        if self.params.refinement.is_some() {
-            let settles: Vec<(&MuscleVector, &[Vec2])> =
-                settled.iter().map(|s| (&s.muscles, s.features_px.as_slice())).collect();
-            self.refinement.learn(&anchor.muscles, &anchor.features_px, &settles);
-        }
-        for pass in 2..=passes {
-            for ((p, s), input) in prepared.iter_mut().zip(&settled).zip(inputs) {
-                p.muscles = self.refinement.refine(&p.network, &s.muscles, &s.features_px, &p.measured_px);
-                if pass == passes {
-                    self.smooth(&mut p.muscles, input.time_s);
-                }
-            }
-            let starts: Vec<(&TissueState, &MuscleVector)> = settled.iter().map(|s| (&s.state, &s.muscles)).collect();
-            let (next, next_steps) = match self.settle(inputs, &prepared, &starts) {
-                Ok(next) => next,
-                Err(error) => {
-                    self.state = previous;
-                    return Err(error);
-                }
-            };
-            for (from, to) in settled.iter().zip(&next) {
-                self.refinement.learn(&from.muscles, &from.features_px, &[(&to.muscles, to.features_px.as_slice())]);
-            }
-            for (steps, more) in steps.iter_mut().zip(next_steps) {
-                *steps += more;
-            }
-            settled = next;
-        }
         let results = inputs
             .iter()
             .zip(prepared)
@@ -666,27 +623,79 @@ impl Sequence {
         Ok(results)
     }
 
-    /// Settles each frame's prepared vector, as one batch, from its start: the settled state
-    /// of the vector beside it, moved where the frame's jaw carries the skin, or from rest
-    /// when `starts` is empty. The settled states and the steps each took.
+    /// The refine-and-settle rounds of one batch (see [`Sequence::frames`]) from `previous`,
+    /// the last batch's last settled frame (none: the first batch, from rest).
+    fn rounds(&mut self, inputs: &[FrameInput], previous: Option<&Anchor>) -> Result<Rounds, EstimateError> {
+        let face = Arc::clone(&self.model.face);
+        let anchor = previous.cloned().unwrap_or_else(|| Anchor {
+            state: TissueState::at_rest(&face.tissue),
+            muscles: MuscleVector::neutral(&face.layout),
+            features_px: vec![Vec2::ZERO; self.refinement.vertices().len()],
+        });
+        let passes = self.params.refinement.map_or(1, |r| r.passes);
+        let pose_shape_cm = self.pose_shape_cm(&anchor.state);
+        let mut prepared: Vec<Prepared> =
+            inputs.iter().map(|input| self.prepare(input, &anchor, &pose_shape_cm, passes == 1)).collect();
+        let mut drives: Vec<Drive> = prepared.iter().map(|p| face.drive(&p.muscles)).collect();
+        // Each frame starts where its jaw carries the skin: from the last settled state, or in
+        // the first batch from rest.
+        let from = previous.map(|p| face.drive(&p.muscles));
+        let starts: Vec<(&TissueState, &Drive)> = match (previous, &from) {
+            (Some(previous), Some(from)) => vec![(&previous.state, from); inputs.len()],
+            _ => Vec::new(),
+        };
+        let (mut settled, mut steps) = self.settle(inputs, &prepared, &drives, &starts)?;
+        if self.params.refinement.is_some() {
+            let settles: Vec<_> = settled
+                .iter()
+                .map(|s| ((&anchor.muscles, anchor.features_px.as_slice()), (&s.muscles, s.features_px.as_slice())))
+                .collect();
+            self.refinement.learn(&settles);
+        }
+        for pass in 2..=passes {
+            for ((p, s), input) in prepared.iter_mut().zip(&settled).zip(inputs) {
+                p.muscles = self.refinement.refine(&p.network, &s.muscles, &s.features_px, &p.measured_px);
+                if pass == passes {
+                    self.smooth(&mut p.muscles, input.time_s);
+                }
+            }
+            let next_drives: Vec<Drive> = prepared.iter().map(|p| face.drive(&p.muscles)).collect();
+            let starts: Vec<(&TissueState, &Drive)> = settled.iter().map(|s| &s.state).zip(&drives).collect();
+            let (next, next_steps) = self.settle(inputs, &prepared, &next_drives, &starts)?;
+            let settles: Vec<_> = settled
+                .iter()
+                .zip(&next)
+                .map(|(from, to)| {
+                    ((&from.muscles, from.features_px.as_slice()), (&to.muscles, to.features_px.as_slice()))
+                })
+                .collect();
+            self.refinement.learn(&settles);
+            for (steps, more) in steps.iter_mut().zip(next_steps) {
+                *steps += more;
+            }
+            (settled, drives) = (next, next_drives);
+        }
+        Ok(Rounds { prepared, settled, steps })
+    }
+
+    /// Settles each frame's prepared vector, whose drive is `drives`' (`face.drive` of it),
+    /// as one batch, each from its start: a settled state and the drive it settled under,
+    /// moved where the frame's jaw carries the skin, or from rest when `starts` is empty. The
+    /// settled states and the steps each took.
     fn settle(
         &mut self,
         inputs: &[FrameInput],
         prepared: &[Prepared],
-        starts: &[(&TissueState, &MuscleVector)],
+        drives: &[Drive],
+        starts: &[(&TissueState, &Drive)],
     ) -> Result<(Vec<Anchor>, Vec<u32>), EstimateError> {
         let face = &self.model.face;
-        let drives: Vec<Drive> = prepared.iter().map(|p| face.drive(&p.muscles)).collect();
         let mut states: Vec<TissueState> = if starts.is_empty() {
             drives.iter().map(|d| face.start_state(d)).collect()
         } else {
-            drives
-                .iter()
-                .zip(starts)
-                .map(|(d, (state, muscles))| face.carried_state(state, &face.drive(muscles), d))
-                .collect()
+            drives.iter().zip(starts).map(|(d, (state, from))| face.carried_state(state, from, d)).collect()
         };
-        let reports = self.solver.settle_batch(&mut states, &drives).map_err(|source| {
+        let reports = self.solver.settle_batch(&mut states, drives).map_err(|source| {
             let frame = source.simulation().map_or(inputs[0].frame, |b| inputs[b].frame);
             EstimateError::Solve { frame, source }
         })?;
@@ -885,6 +894,16 @@ struct Prepared {
     /// The measured displacements the refinement fits (px, in its vertex order; empty
     /// without refinement).
     measured_px: Vec<Vec2>,
+}
+
+/// What a batch's refine-and-settle rounds ([`Sequence::frames`]) give, per frame.
+struct Rounds {
+    /// The vector and pose of the last round.
+    prepared: Vec<Prepared>,
+    /// The state the last round settled to.
+    settled: Vec<Anchor>,
+    /// The steps every round's settle took.
+    steps: Vec<u32>,
 }
 
 /// Parameters of the One-Euro filter (Casiez, Roussel, Vogel 2012) on muscle curves.

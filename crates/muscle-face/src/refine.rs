@@ -66,6 +66,10 @@ impl Default for RefineParams {
     }
 }
 
+/// A muscle vector and its settled feature displacements (px, in the refinement's vertex
+/// order): one end of a step [`Refinement::learn`] learns from.
+pub type Settled<'a> = (&'a MuscleVector, &'a [Vec2]);
+
 /// A muscle vector as the refinement's variables: contractions, then the jaw, clamped.
 fn pack(m: &MuscleVector) -> Vec<f32> {
     m.values().map(|c| c.clamp(0.0, 1.0)).collect()
@@ -203,17 +207,17 @@ impl Refinement {
         self.normal = normal;
     }
 
-    /// Corrects J with the settles of a batch refined from one anchor (Broyden's update, one
-    /// settle after the other): from vector `from` with settled feature displacements
-    /// `from_px`, each settle moved to its vector and displacements, so J is changed, least in
-    /// the Frobenius norm, to take that step to the other. The response of the face stiffens
-    /// as springs pass their knee, and muscles acting together move it less than the sum of
-    /// their single responses; the update keeps J true near where the face is. Steps shorter
-    /// than [`RefineParams::min_secant_step`] carry more solver tolerance than response and are skipped;
-    /// older corrections fade (see [`RefineParams::secant_retention`]). The normal matrix is formed once,
-    /// after the batch.
-    pub fn learn(&mut self, from: &MuscleVector, from_px: &[Vec2], settles: &[(&MuscleVector, &[Vec2])]) {
-        for &(to, to_px) in settles {
+    /// Corrects J with a batch's settles (Broyden's update, one settle after the other): each
+    /// pair goes from a vector with its settled feature displacements (px) to the vector
+    /// settled from there and its displacements, so J is changed, least in the Frobenius
+    /// norm, to take that step to the other. The response of the face stiffens as springs
+    /// pass their knee, and muscles acting together move it less than the sum of their single
+    /// responses; the update keeps J true near where the face is. Steps shorter than
+    /// [`RefineParams::min_secant_step`] carry more solver tolerance than response and are
+    /// skipped; older corrections fade (see [`RefineParams::secant_retention`]). The normal
+    /// matrix is formed once, after the batch.
+    pub fn learn(&mut self, settles: &[(Settled<'_>, Settled<'_>)]) {
+        for &((from, from_px), (to, to_px)) in settles {
             let step = step(from, to);
             let length2: f32 = step.iter().map(|s| s * s).sum();
             if length2 < self.params.min_secant_step * self.params.min_secant_step {
@@ -353,7 +357,7 @@ mod tests {
         // A direction orthogonal to the step (which is +0.3 on variables 0 and 2).
         let side = vector([0.4, 0.2, 0.1, 0.5, 0.1]);
         let side_before = r.predict_px(&from, &from_px, &side);
-        r.learn(&from, &from_px, &[(&to, &to_px)]);
+        r.learn(&[((&from, &from_px), (&to, &to_px))]);
         let after = miss(&r);
         assert!(after <= (1.0 - r.params.secant_retention) * before * 1.001 + 1e-4, "miss {before} -> {after}");
         for (a, b) in r.predict_px(&from, &from_px, &side).iter().zip(&side_before) {
@@ -367,7 +371,7 @@ mod tests {
         let from = vector([0.2; 5]);
         let to = vector([0.2 + 0.5 * r.params.min_secant_step, 0.2, 0.2, 0.2, 0.2]);
         let before = r.jacobian_px.clone();
-        r.learn(&from, &[Vec2::ZERO; 12], &[(&to, &[Vec2::ONE; 12])]);
+        r.learn(&[((&from, &[Vec2::ZERO; 12]), (&to, &[Vec2::ONE; 12]))]);
         assert_eq!(r.jacobian_px, before);
     }
 }
