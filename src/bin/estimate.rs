@@ -23,7 +23,11 @@ use muscle_face::fitting::{MIN_STABLE_POINTS, STABLE_VERTICES, Untold};
 use muscle_face::pipeline::folder::{self, OutputOptions};
 use muscle_face::pipeline::{Estimation, Input, Progress, ReadOptions};
 use muscle_face::refine::RefineParams;
+
+#[path = "../refine_args.rs"]
+mod refine_args;
 use muscle_face::tracks;
+use refine_args::RefineArgs;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -114,25 +118,12 @@ struct Args {
     /// Smooth the muscle curves with a One-Euro filter.
     #[arg(long)]
     smooth: bool,
-    /// Take the region networks' estimate as it is, as the paper does, instead of refining it
-    /// against the measured points (faster, about twice the feature-point error).
-    #[arg(long)]
-    network_only: bool,
+    #[command(flatten)]
+    refine: RefineArgs,
     /// Refine against the feature points alone, not every point the input gives (with
     /// MediaPipe's 468 landmarks the refinement fits all of them by default).
     #[arg(long, conflicts_with = "network_only")]
     feature_points_only: bool,
-    /// Refine-and-settle rounds per frame: each round after the first refines the muscle
-    /// vector again from the face the last one settled to, and settles again: nearer the
-    /// measured points, slower (on the shipped track 1.9 times the solver's steps for 2).
-    #[arg(
-        long,
-        default_value_t = 1,
-        value_parser = clap::value_parser!(u32).range(1..),
-        allow_negative_numbers = true,
-        conflicts_with = "network_only"
-    )]
-    passes: u32,
     /// Frames per second of the input (for the filter's time constants and the report).
     #[arg(long, default_value_t = 30.0, value_parser = parse_fps, allow_negative_numbers = true)]
     fps: f32,
@@ -479,13 +470,12 @@ fn run_with(args: Args, request: gpu::BackendRequest) -> Result<()> {
         neutral_frame: args.neutral,
         fps: args.fps,
         smoothing: args.smooth.then(OneEuroParams::default),
-        refinement: (!args.network_only).then(|| RefineParams {
+        refinement: args.refine.params(RefineParams {
             other_points_weight: if args.feature_points_only {
                 0.0
             } else {
                 RefineParams::default().other_points_weight
             },
-            passes: args.passes as usize,
             ..RefineParams::default()
         }),
         focal_px: camera.map(|(focal, _)| focal),

@@ -18,9 +18,13 @@ use mlp::SplitMix64;
 use muscle_face::estimate::EstimateParams;
 use muscle_face::pipeline::{Estimation, Event, Input, ReadOptions};
 use muscle_face::refine::RefineParams;
+
+#[path = "../refine_args.rs"]
+mod refine_args;
 use muscle_face::synthetic::{
     Blur, Curve, DEFAULT_HEAD_PIVOT_CM, Generator, HeadPose, Keyframe, MarkerStyle, SequenceSpec, head_sway, mix,
 };
+use refine_args::RefineArgs;
 
 #[derive(Parser, Debug)]
 #[command(about = "Open test on synthetic marker sequences, printed like the paper's Table 2")]
@@ -31,12 +35,8 @@ struct Args {
     /// Seed of the blends, the jitter and the noise.
     #[arg(long, default_value_t = 7)]
     seed: u64,
-    /// Take the region networks' estimate as it is, as the paper does (no refinement).
-    #[arg(long)]
-    network_only: bool,
-    /// Refine-and-settle rounds per frame (`estimate --passes`).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..), conflicts_with = "network_only")]
-    passes: u32,
+    #[command(flatten)]
+    refine: RefineArgs,
 }
 
 /// The paper's Table 2, marker position error (px) on a real person.
@@ -53,11 +53,8 @@ fn main() -> Result<()> {
     let presets = muscle_face::default_presets(face)?;
     let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("notice: {notice}"))?;
     let mut generator = Generator::new((**face).clone(), model.camera, backend);
-    let params = EstimateParams {
-        refinement: (!args.network_only)
-            .then(|| RefineParams { passes: args.passes as usize, ..RefineParams::default() }),
-        ..EstimateParams::default()
-    };
+    let params =
+        EstimateParams { refinement: args.refine.params(RefineParams::default()), ..EstimateParams::default() };
     let neutral = MuscleVector::neutral(&face.layout);
     let all: Vec<_> = presets.presets.iter().collect();
     let mut rng = SplitMix64::new(args.seed);

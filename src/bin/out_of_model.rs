@@ -30,6 +30,10 @@ use muscle_face::out_of_model::{
 use muscle_face::pipeline::{Estimated, EstimatedFrame, Estimation, Input, ReadOptions, Silent};
 use muscle_face::refine::RefineParams;
 
+#[path = "../refine_args.rs"]
+mod refine_args;
+use refine_args::RefineArgs;
+
 #[derive(Parser, Debug)]
 #[command(about = "The estimator on expressions its own model did not make")]
 struct Args {
@@ -40,13 +44,8 @@ struct Args {
     /// Replace the --write-textured folder even when it was not written by this tool.
     #[arg(long, requires = "write_textured")]
     force: bool,
-    /// Take the region networks' estimate as it is, as the paper does (`estimate
-    /// --network-only`), instead of refining it against the measured points.
-    #[arg(long)]
-    network_only: bool,
-    /// Refine-and-settle rounds per frame (`estimate --passes`).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..), conflicts_with = "network_only")]
-    passes: u32,
+    #[command(flatten)]
+    refine: RefineArgs,
     /// The frames without markers: each feature point moves as the mean motion of the points
     /// followed within this radius (cm; `estimate --flow-mask-cm`).
     #[arg(long, value_name = "CM", default_value_t = 0.0)]
@@ -134,11 +133,8 @@ fn main() -> Result<()> {
     }
     let backend = gpu::Backend::resolve(gpu::BackendRequest::from_env()?, |notice| eprintln!("notice: {notice}"))?;
     let feature_vertices: Vec<u32> = model.features.points.iter().map(|p| p.vertex).collect();
-    let defaults = EstimateParams {
-        refinement: (!args.network_only)
-            .then(|| RefineParams { passes: args.passes as usize, ..RefineParams::default() }),
-        ..EstimateParams::default()
-    };
+    let defaults =
+        EstimateParams { refinement: args.refine.params(RefineParams::default()), ..EstimateParams::default() };
     println!(
         "py-feat's AU-to-mesh faces, {} frames a ramp, the model's camera; the neutral face is {:.2} cm from the model's on average",
         muscle_face::out_of_model::RAMP_FRAMES,
