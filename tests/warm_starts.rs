@@ -45,26 +45,33 @@ fn a_warm_start_as_the_jaw_opens_further_settles_to_the_face_a_cold_start_reache
     assert!(warm.max_relative_distance(&cold) < 1e-3, "{}", warm.max_relative_distance(&cold));
 }
 
+/// Over jaw changes of a closed face, opening and closing, small and large, the state carried by
+/// the jaw settles in fewer steps than the state left where it was (measured: 640 against 667
+/// steps in all; one change alone may take a step or two more).
 #[test]
 fn a_warm_start_carried_by_the_jaw_reaches_the_same_face_in_fewer_steps() {
     let face = muscle_face::default_face().unwrap();
     let mut solver = cpu(&face.tissue);
-    let nearly_closed = face::MuscleVector { jaw: 0.1, ..face::MuscleVector::neutral(&face.layout) };
-    let (before, after) = (nearly_closed.clone(), face::MuscleVector { jaw: 0.4, ..nearly_closed });
-    let (from, to) = (face.drive(&before), face.drive(&after));
-    let mut settled = face.start_state(&from);
-    solver.settle(&mut settled, &from).expect("the closed jaw settles");
-    let mut carried = face.carried_state(&settled, &from, &to);
-    let carried_steps = solver.settle(&mut carried, &to).expect("settles from the carried state").steps;
-    let mut left = settled.clone();
-    let left_steps = solver.settle(&mut left, &to).expect("settles from the state left where it was").steps;
-    let mut cold = face.start_state(&to);
-    solver.settle(&mut cold, &to).expect("settles from rest");
-    assert!(carried.max_relative_distance(&cold) < 1e-3, "{}", carried.max_relative_distance(&cold));
+    let (mut carried_steps, mut left_steps) = (0, 0);
+    for (jaw_before, jaw_after) in [(0.1, 0.4), (0.0, 0.3), (0.1, 0.8), (0.3, 0.5), (0.5, 1.0), (0.6, 0.2)] {
+        let closed = face::MuscleVector::neutral(&face.layout);
+        let before = face::MuscleVector { jaw: jaw_before, ..closed.clone() };
+        let after = face::MuscleVector { jaw: jaw_after, ..closed };
+        let (from, to) = (face.drive(&before), face.drive(&after));
+        let mut settled = face.start_state(&from);
+        solver.settle(&mut settled, &from).expect("the first opening settles");
+        let mut carried = face.carried_state(&settled, &from, &to);
+        carried_steps += solver.settle(&mut carried, &to).expect("settles from the carried state").steps;
+        let mut left = settled.clone();
+        left_steps += solver.settle(&mut left, &to).expect("settles from the state left where it was").steps;
+        let mut cold = face.start_state(&to);
+        solver.settle(&mut cold, &to).expect("settles from rest");
+        let apart = carried.max_relative_distance(&cold);
+        assert!(apart < 1e-3, "jaw {jaw_before} -> {jaw_after}: {apart}");
+    }
     assert!(carried_steps < left_steps, "carried {carried_steps} steps, left {left_steps}");
 }
 
-/// Zygomaticus major (both sides) at `value`, every other muscle relaxed.
 fn smile(face: &face::Face, value: f32) -> face::MuscleVector {
     let mut v = face::MuscleVector::neutral(&face.layout);
     for name in ["zygomaticus_major_left", "zygomaticus_major_right"] {

@@ -2,14 +2,24 @@
 //! checks and settled again at half the relaxation, and its report counts every step.
 
 mod common;
-use common::{face, vector};
-use tissue::{RISE_WINDOW_CHECKS, STALL_WINDOW_CHECKS, Solver};
+use common::{read, repo, vector};
+use face::Face;
+use tissue::{RISE_WINDOW_CHECKS, STALL_WINDOW_CHECKS, Solver, SurfaceMesh, TissueParams};
+
+/// The default face settled at relaxation 1.4, where the frame below swings (at the shipped
+/// 1.8 it stalls instead, and the stall window stops it).
+fn face_at_relaxation_1_4() -> Face {
+    let mesh = SurfaceMesh::load(&repo().join("assets/mediapipe-face/canonical_face_model.obj")).expect("mesh");
+    let mut params = TissueParams::from_toml_str("assets/tissue.toml", &read("assets/tissue.toml")).expect("params");
+    params.relaxation = 1.4;
+    Face::build(mesh, params, "assets/muscles.toml", &read("assets/muscles.toml")).expect("layout")
+}
 
 #[test]
 fn a_swinging_settle_is_retried_within_a_few_checks_and_its_steps_count_every_attempt() {
     // Frame 360 of a long real sequence (472 frames of MediaPipe landmarks, a person crying
-    // and laughing) as estimated: a lopsided grimace with the mouth wide open. From rest, the
-    // shipped relaxation swings it.
+    // and laughing) as estimated: a lopsided grimace with the mouth wide open. From rest,
+    // relaxation 1.4 swings it.
     let muscles = vector(
         &[
             ("corrugator_left", 0.430),
@@ -36,7 +46,7 @@ fn a_swinging_settle_is_retried_within_a_few_checks_and_its_steps_count_every_at
         ],
         0.917,
     );
-    let face = face();
+    let face = face_at_relaxation_1_4();
     let params = &face.tissue.params;
     let drive = face.drive(&muscles);
     let mut state = face.start_state(&drive);

@@ -67,7 +67,7 @@ pub struct TissueParams {
     /// Settle: a solve that has not converged after this many steps is an error. Default 4000.
     pub max_steps: u32,
     /// Settle: relaxation ω of the Jacobi step, α_i = ω / D_i with D_i the sum of the
-    /// stiffnesses acting on node i. Default 1.4.
+    /// stiffnesses acting on node i. Default 1.8.
     pub relaxation: f32,
     /// Settle: momentum β of the accelerated Jacobi step. Default 0.85.
     pub momentum: f32,
@@ -95,7 +95,7 @@ impl Default for TissueParams {
             force_tolerance_n: 1e-4,
             check_interval_steps: 25,
             max_steps: 4000,
-            relaxation: 1.4,
+            relaxation: 1.8,
             momentum: 0.85,
         }
     }
