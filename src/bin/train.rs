@@ -7,7 +7,7 @@
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use face::{Face, FeaturePoints, MuscleVector, PresetGroup, Region};
+use face::{Face, FeaturePoints, MuscleVector, PresetGroup, Presets, Region};
 use glam::Vec2;
 use muscle_face::networks::{Estimator, RegionNetwork, region_names};
 use muscle_face::normalise::FaceAxes;
@@ -66,6 +66,10 @@ struct Args {
     /// Do not write the networks (measure only).
     #[arg(long)]
     dry_run: bool,
+    /// Train nothing: print the closed and open tests of the networks in `assets/networks/`
+    /// (or `$MUSCLE_FACE_ASSETS/networks/`) on the current face and solver.
+    #[arg(long, conflicts_with_all = ["patterns", "mixtures", "inputs", "flow_mask_cm", "dry_run"])]
+    shipped: bool,
 }
 
 /// Hidden units per hidden layer of the forehead and mouth networks: twice the paper's 20 and
@@ -116,6 +120,7 @@ struct Regenerated {
 struct Trained<'a> {
     face: &'a Face,
     camera: &'a Camera,
+    presets: &'a Presets,
     estimator: &'a Estimator,
     features: &'a FeaturePoints,
     axes: &'a FaceAxes,
@@ -128,7 +133,7 @@ fn regenerate(
     originals: &[Action],
     original_px: &[Vec<Option<Vec2>>],
 ) -> Result<Vec<Regenerated>> {
-    let Trained { face, camera, estimator, features, axes, neutral_px } = *trained;
+    let Trained { face, camera, estimator, features, axes, neutral_px, .. } = *trained;
     let estimates: Vec<Action> = originals
         .iter()
         .zip(original_px)
@@ -160,6 +165,39 @@ fn regenerate(
         .collect())
 }
 
+/// The closed test (§4-1: the six expressions at full strength, as trained on) and the open
+/// test (`unseen` random muscle vectors from a seed the training never used), printed.
+fn print_tests(trained: &Trained, solver: &mut Solver, unseen: usize, seed: u64) -> Result<()> {
+    let Trained { face, camera, presets, .. } = *trained;
+    let expressions: Vec<Action> = presets
+        .group(PresetGroup::Expression)
+        .map(|p| Action { name: p.name.clone(), strength: 1.0, muscles: p.muscles.clone() })
+        .collect();
+    let expressions_px = patterns::simulate(face, solver, camera, &expressions)?;
+    let closed = regenerate(trained, solver, &expressions, &expressions_px)?;
+    let unseen = patterns::random_vectors(face, presets, unseen, 0xC0FFEE + seed);
+    let unseen_px = patterns::simulate(face, solver, camera, &unseen)?;
+    let open = regenerate(trained, solver, &unseen, &unseen_px)?;
+    println!();
+    println!("Closed test (§4-1): expressions regenerated from the networks' estimate, 640×480, face ≈300 px tall");
+    println!("| expression | feature-point error (px) | paper, Table 1 (px) | muscle-parameter error |");
+    println!("|---|---|---|---|");
+    for (action, result) in expressions.iter().zip(&closed) {
+        let paper =
+            PAPER_TABLE_1.iter().find(|(n, _)| *n == action.name).map_or("—".to_string(), |(_, v)| format!("{v:.2}"));
+        println!("| {} | {:.3} | {} | {:.4} |", action.name, result.feature_error_px, paper, result.muscle_error);
+    }
+    let px = open.iter().map(|x| x.feature_error_px).sum::<f32>() / open.len() as f32;
+    let mu = open.iter().map(|x| x.muscle_error).sum::<f32>() / open.len() as f32;
+    let worst = open.iter().map(|r| r.feature_error_px).fold(0.0, f32::max);
+    println!();
+    println!(
+        "Unseen random muscle vectors ({}): mean feature-point error {px:.3} px (worst {worst:.3} px), mean muscle-parameter error {mu:.4}",
+        open.len()
+    );
+    Ok(())
+}
+
 fn muscle_error(a: &MuscleVector, b: &MuscleVector) -> f32 {
     let sum: f32 =
         a.contractions.iter().zip(&b.contractions).map(|(x, y)| (x - y).abs()).sum::<f32>() + (a.jaw - b.jaw).abs();
@@ -177,6 +215,22 @@ fn main() -> Result<()> {
     let mut solver = Solver::new(face.tissue.clone(), backend);
     let neutral_px = muscle_face::fitting::rest_face_px(&face, &camera);
     let axes = FaceAxes::measure(&features, &neutral_px)?;
+    let trained = |estimator| Trained {
+        face: &face,
+        camera: &camera,
+        presets: &presets,
+        estimator,
+        features: &features,
+        axes: &axes,
+        neutral_px: &neutral_px,
+    };
+    if args.shipped {
+        let estimator = muscle_face::load_estimator(&face, &features)?;
+        println!("networks: the shipped ones; solver: {}", solver.backend_name());
+        print_tests(&trained(&estimator), &mut solver, args.unseen, args.seed)?;
+        println!("total {:.1} s", started.elapsed().as_secs_f64());
+        return Ok(());
+    }
 
     // Every region's own actions and the mixtures all regions share, simulated in one batch.
     let per_region: Vec<(Region, Vec<Action>)> =
@@ -267,26 +321,6 @@ fn main() -> Result<()> {
         }
     }
 
-    // Closed test: the six expressions at full strength, as trained on.
-    let expressions: Vec<Action> = presets
-        .group(PresetGroup::Expression)
-        .map(|p| Action { name: p.name.clone(), strength: 1.0, muscles: p.muscles.clone() })
-        .collect();
-    let expressions_px = patterns::simulate(&face, &mut solver, &camera, &expressions)?;
-    let trained = Trained {
-        face: &face,
-        camera: &camera,
-        estimator: &estimator,
-        features: &features,
-        axes: &axes,
-        neutral_px: &neutral_px,
-    };
-    let closed = regenerate(&trained, &mut solver, &expressions, &expressions_px)?;
-    // Open test: random muscle vectors from a seed the training never used.
-    let unseen = patterns::random_vectors(&face, &presets, args.unseen, 0xC0FFEE + args.seed);
-    let unseen_px = patterns::simulate(&face, &mut solver, &camera, &unseen)?;
-    let open = regenerate(&trained, &mut solver, &unseen, &unseen_px)?;
-
     println!(
         "patterns: {:?} set, {} per region (left forehead, right forehead, mouth), {} settles",
         args.patterns,
@@ -324,28 +358,7 @@ fn main() -> Result<()> {
         "settling the patterns and the linear response: {simulate_s:.1} s; training three networks: {train_s:.1} s; total so far {:.1} s",
         started.elapsed().as_secs_f64()
     );
-    println!();
-    println!("Closed test (§4-1): expressions regenerated from the networks' estimate, 640×480, face ≈300 px tall");
-    println!("| expression | feature-point error (px) | paper, Table 1 (px) | muscle-parameter error |");
-    println!("|---|---|---|---|");
-    for (action, result) in expressions.iter().zip(&closed) {
-        let paper =
-            PAPER_TABLE_1.iter().find(|(n, _)| *n == action.name).map_or("—".to_string(), |(_, v)| format!("{v:.2}"));
-        println!("| {} | {:.3} | {} | {:.4} |", action.name, result.feature_error_px, paper, result.muscle_error);
-    }
-    let mean = |r: &[Regenerated]| {
-        (
-            r.iter().map(|x| x.feature_error_px).sum::<f32>() / r.len() as f32,
-            r.iter().map(|x| x.muscle_error).sum::<f32>() / r.len() as f32,
-        )
-    };
-    let (px, mu) = mean(&open);
-    let worst = open.iter().map(|r| r.feature_error_px).fold(0.0, f32::max);
-    println!();
-    println!(
-        "Unseen random muscle vectors ({}): mean feature-point error {px:.3} px (worst {worst:.3} px), mean muscle-parameter error {mu:.4}",
-        open.len()
-    );
+    print_tests(&trained(&estimator), &mut solver, args.unseen, args.seed)?;
     if !args.dry_run {
         println!("networks written to {}", muscle_face::assets::writable_dir()?.join("networks").display());
     }
