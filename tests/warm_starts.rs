@@ -72,6 +72,7 @@ fn a_warm_start_carried_by_the_jaw_reaches_the_same_face_in_fewer_steps() {
     assert!(carried_steps < left_steps, "carried {carried_steps} steps, left {left_steps}");
 }
 
+/// Zygomaticus major (both sides) at `value`, every other muscle relaxed.
 fn smile(face: &face::Face, value: f32) -> face::MuscleVector {
     let mut v = face::MuscleVector::neutral(&face.layout);
     for name in ["zygomaticus_major_left", "zygomaticus_major_right"] {

@@ -23,13 +23,13 @@ use muscle_face::fitting::{MIN_STABLE_POINTS, STABLE_VERTICES, Untold};
 use muscle_face::pipeline::folder::{self, OutputOptions};
 use muscle_face::pipeline::{Estimation, Input, Progress, ReadOptions};
 use muscle_face::refine::RefineParams;
-
-#[path = "../refine_args.rs"]
-mod refine_args;
 use muscle_face::tracks;
 use refine_args::RefineArgs;
 use std::path::PathBuf;
 use std::time::Instant;
+
+#[path = "../refine_args.rs"]
+mod refine_args;
 
 #[derive(Parser, Debug)]
 #[command(

@@ -18,13 +18,13 @@ use mlp::SplitMix64;
 use muscle_face::estimate::EstimateParams;
 use muscle_face::pipeline::{Estimation, Event, Input, ReadOptions};
 use muscle_face::refine::RefineParams;
-
-#[path = "../refine_args.rs"]
-mod refine_args;
 use muscle_face::synthetic::{
     Blur, Curve, DEFAULT_HEAD_PIVOT_CM, Generator, HeadPose, Keyframe, MarkerStyle, SequenceSpec, head_sway, mix,
 };
 use refine_args::RefineArgs;
+
+#[path = "../refine_args.rs"]
+mod refine_args;
 
 #[derive(Parser, Debug)]
 #[command(about = "Open test on synthetic marker sequences, printed like the paper's Table 2")]

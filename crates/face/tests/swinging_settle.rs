@@ -2,18 +2,8 @@
 //! checks and settled again at half the relaxation, and its report counts every step.
 
 mod common;
-use common::{read, repo, vector};
-use face::Face;
-use tissue::{RISE_WINDOW_CHECKS, STALL_WINDOW_CHECKS, Solver, SurfaceMesh, TissueParams};
-
-/// The default face settled at relaxation 1.4, where the frame below swings (at the shipped
-/// 1.8 it stalls instead, and the stall window stops it).
-fn face_at_relaxation_1_4() -> Face {
-    let mesh = SurfaceMesh::load(&repo().join("assets/mediapipe-face/canonical_face_model.obj")).expect("mesh");
-    let mut params = TissueParams::from_toml_str("assets/tissue.toml", &read("assets/tissue.toml")).expect("params");
-    params.relaxation = 1.4;
-    Face::build(mesh, params, "assets/muscles.toml", &read("assets/muscles.toml")).expect("layout")
-}
+use common::{face_with, vector};
+use tissue::{RISE_WINDOW_CHECKS, STALL_WINDOW_CHECKS, Solver};
 
 #[test]
 fn a_swinging_settle_is_retried_within_a_few_checks_and_its_steps_count_every_attempt() {
@@ -46,7 +36,8 @@ fn a_swinging_settle_is_retried_within_a_few_checks_and_its_steps_count_every_at
         ],
         0.917,
     );
-    let face = face_at_relaxation_1_4();
+    // At the shipped relaxation, 1.8, it stalls instead, and the stall window stops it.
+    let face = face_with(|params| params.relaxation = 1.4);
     let params = &face.tissue.params;
     let drive = face.drive(&muscles);
     let mut state = face.start_state(&drive);
