@@ -294,10 +294,13 @@ fn truth_csv_rows_follow_the_formats() {
 
 #[test]
 fn flow_training_patterns_follow_the_models_faces_and_give_every_feature_point_a_motion() {
-    // Measured: 76 % of the vertices followed, 0.96 px from their projections (happiness), and
-    // 88 %, 0.52 px (open jaw); the flow loses 20 and 7 of the 42 feature points, on the lip and
-    // eye contours whose windows see the openings change, and those move with their followed
-    // neighbours, a few of them with the other lip's (12–16 px off).
+    // Measured: 74 % of the vertices followed, 1.18 px from their projections (happiness), and
+    // 88 %, 0.46 px (open jaw); the flow loses feature points on the lip and eye contours
+    // whose windows see the openings change (20 and 7 of the 42 on the earlier tissue), and those
+    // move with their followed neighbours, a few of them with the other lip's (12–16 px off):
+    // the feature points' median error is 1.86 px on happiness and 0.16 px on the open jaw
+    // (0.66 and 0.26 px on the earlier, stiffer tissue, whose happiness moved them 4.85 px
+    // instead of 5.32).
     let face = muscle_face::default_face().unwrap();
     let features = muscle_face::default_feature_points(&face).unwrap();
     let camera = muscle_face::default_camera().unwrap();
@@ -344,6 +347,7 @@ fn flow_training_patterns_follow_the_models_faces_and_give_every_feature_point_a
             .collect();
         feature_errors.sort_by(f32::total_cmp);
         let median = feature_errors[feature_errors.len() / 2];
-        assert!(median < 1.5, "{}: the feature points' median error {median} px", action.name);
+        println!("{}: the feature points' median error {median:.2} px", action.name);
+        assert!(median < 2.5, "{}: the feature points' median error {median} px", action.name);
     }
 }

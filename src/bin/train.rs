@@ -56,8 +56,8 @@ struct Args {
     #[arg(long, value_name = "CM", default_value_t = 0.0, requires = "inputs")]
     flow_mask_cm: f32,
     /// Seed of the network initialisation, the shuffles and the mixtures. The shipped
-    /// networks are the default's (seed 1 left the closed test's surprise at 0.041 px, above
-    /// the paper's 0.04).
+    /// networks are the default's (seed 4 leaves the closed test's fear at 0.069 px, above the
+    /// paper's 0.03; see `PAPER_WEIGHT_IN_RICH`).
     #[arg(long, default_value_t = 2)]
     seed: u64,
     /// Random unseen muscle vectors for the open test.
@@ -79,9 +79,12 @@ const FOREHEAD_HIDDEN: usize = 40;
 const MOUTH_HIDDEN: usize = 120;
 
 /// The weight of each of the paper's patterns among the rich set's mixtures: 132 or 143
-/// patterns of weight 32 weigh about five times the 900 mixtures, which keeps the trained
-/// actions exact while the mixtures teach the regions between them.
-const PAPER_WEIGHT_IN_RICH: f32 = 32.0;
+/// patterns of weight 256 weigh about forty times the 900 mixtures, which keeps the trained
+/// actions exact while the mixtures teach the regions between them. With the softer skin
+/// (`assets/tissue.toml`), weight 32 left fear's closed test at 0.081 px (seed 2), 0.077 (3)
+/// and 0.048 (4), over Table 1's 0.03, and 96 at 0.038 (seed 2); 256 gives 0.014 (seed 2) and
+/// 0.069 (seed 4), and the unseen vectors' mean error 0.374 px against 0.335 at 32.
+const PAPER_WEIGHT_IN_RICH: f32 = 256.0;
 
 /// The loss metric's ridge (see `patterns::output_metric`): the squared muscle error's share
 /// beside the squared pixel error. J is measured near rest, and at full strength some

@@ -2,14 +2,15 @@
 //! checks and settled again at half the relaxation, and its report counts every step.
 
 mod common;
-use common::{face_with, vector};
+use common::{face, vector};
 use tissue::{RISE_WINDOW_CHECKS, STALL_WINDOW_CHECKS, Solver};
 
 #[test]
 fn a_swinging_settle_is_retried_within_a_few_checks_and_its_steps_count_every_attempt() {
     // Frame 360 of a long real sequence (472 frames of MediaPipe landmarks, a person crying
-    // and laughing) as estimated: a lopsided grimace with the mouth wide open. From rest,
-    // relaxation 1.4 swings it.
+    // and laughing) as estimated: a lopsided grimace with the mouth wide open. From rest, the
+    // shipped tissue's steps swing it (on the earlier, stiffer tissue relaxation 1.4 swung it
+    // and 1.8 stalled instead).
     let muscles = vector(
         &[
             ("corrugator_left", 0.430),
@@ -36,8 +37,7 @@ fn a_swinging_settle_is_retried_within_a_few_checks_and_its_steps_count_every_at
         ],
         0.917,
     );
-    // At the shipped relaxation, 1.8, it stalls instead, and the stall window stops it.
-    let face = face_with(|params| params.relaxation = 1.4);
+    let face = face();
     let params = &face.tissue.params;
     let drive = face.drive(&muscles);
     let mut state = face.start_state(&drive);
@@ -47,8 +47,8 @@ fn a_swinging_settle_is_retried_within_a_few_checks_and_its_steps_count_every_at
     assert!(report.relaxation < params.relaxation, "settled at the first relaxation, {}", report.relaxation);
     // The attempt that converged took its checks' steps, the last check's perhaps fewer (the
     // steps end at the first within the tolerance); the rest went to the failed ones, which
-    // stopped within a few windows' checks (it swings from its fifth check and the third check
-    // in four far above its best comes at its ninth), not after the stall window's.
+    // stopped within a few windows' checks (here after 104 to 128 steps: 479 in all, the
+    // converged attempt's 15 checks 351 to 375), not after the stall window's.
     let interval = params.check_interval_steps;
     let checks = report.residual_history_n.len() as u32 - 1;
     let converged = (checks - 1) * interval + 1..=checks * interval;

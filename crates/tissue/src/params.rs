@@ -22,7 +22,7 @@ pub struct TissueParams {
     /// Thickness of the muscle layer: fascia to skull (cm). Default 0.5.
     pub muscle_layer_thickness_cm: f32,
 
-    /// Epidermal springs (along the skin surface), small-strain stiffness (N/cm). Default 1.0.
+    /// Epidermal springs (along the skin surface), small-strain stiffness (N/cm). Default 0.7.
     pub epidermal_stiffness_n_per_cm: f32,
     /// Dermal-fatty springs (epidermis to fascia, with cross-bracing) (N/cm). Default 0.3.
     pub dermal_fatty_stiffness_n_per_cm: f32,
@@ -34,7 +34,7 @@ pub struct TissueParams {
     /// Biphasic springs: stiffness beyond the threshold is this many times the small-strain
     /// stiffness. Default 3.
     pub biphasic_ratio: f32,
-    /// Biphasic springs: the strain |l - L| / L at which springs stiffen. Default 0.15.
+    /// Biphasic springs: the strain |l - L| / L at which springs stiffen. Default 0.3.
     pub biphasic_strain_threshold: f32,
 
     /// Volume preservation per prism element (N/cm²). Default 1.0.
@@ -78,12 +78,12 @@ impl Default for TissueParams {
         Self {
             dermal_fatty_thickness_cm: 0.3,
             muscle_layer_thickness_cm: 0.5,
-            epidermal_stiffness_n_per_cm: 1.0,
+            epidermal_stiffness_n_per_cm: 0.7,
             dermal_fatty_stiffness_n_per_cm: 0.3,
             fascia_stiffness_n_per_cm: 0.6,
             muscle_layer_stiffness_n_per_cm: 0.05,
             biphasic_ratio: 3.0,
-            biphasic_strain_threshold: 0.15,
+            biphasic_strain_threshold: 0.3,
             volume_stiffness_n_per_cm2: 1.0,
             epidermal_restoration_n_per_cm: 0.01,
             fascia_restoration_n_per_cm: 0.02,
