@@ -19,15 +19,11 @@ pub fn read(relative: &str) -> String {
 /// The default face with the shipped tissue parameters and layout.
 pub fn face() -> &'static Face {
     static FACE: OnceLock<Face> = OnceLock::new();
-    FACE.get_or_init(|| face_with(|_| ()))
-}
-
-/// The default face and layout with the shipped tissue parameters as `edit` leaves them.
-pub fn face_with(edit: impl FnOnce(&mut TissueParams)) -> Face {
-    let mesh = SurfaceMesh::load(&repo().join("assets/mediapipe-face/canonical_face_model.obj")).expect("mesh");
-    let mut params = TissueParams::from_toml_str("assets/tissue.toml", &read("assets/tissue.toml")).expect("params");
-    edit(&mut params);
-    Face::build(mesh, params, "assets/muscles.toml", &read("assets/muscles.toml")).expect("layout")
+    FACE.get_or_init(|| {
+        let mesh = SurfaceMesh::load(&repo().join("assets/mediapipe-face/canonical_face_model.obj")).expect("mesh");
+        let params = TissueParams::from_toml_str("assets/tissue.toml", &read("assets/tissue.toml")).expect("params");
+        Face::build(mesh, params, "assets/muscles.toml", &read("assets/muscles.toml")).expect("layout")
+    })
 }
 
 pub fn presets() -> &'static Presets {
