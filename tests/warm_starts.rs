@@ -46,8 +46,9 @@ fn a_warm_start_as_the_jaw_opens_further_settles_to_the_face_a_cold_start_reache
 }
 
 /// Over jaw changes of a closed face, opening and closing, small and large, the state carried by
-/// the jaw settles in fewer steps than the state left where it was (measured: 640 against 667
-/// steps in all; one change alone may take a step or two more).
+/// the jaw settles in fewer steps than the state left where it was (measured: 617 against 661
+/// steps in all, each change fewer; on the earlier, stiffer tissue 640 against 667, one change
+/// alone a step more).
 #[test]
 fn a_warm_start_carried_by_the_jaw_reaches_the_same_face_in_fewer_steps() {
     let face = muscle_face::default_face().unwrap();

@@ -642,9 +642,10 @@ pub fn estimate_focal_px(
 /// MediaPipe landmarks (canonical-mesh vertices) that facial expressions move least: the nose
 /// from its lower bridge to its tip, and the face's edge from the temples to the cheekbones'
 /// level: the model moves none by more than 3.1 px under any preset, any single muscle at
-/// full strength or the jaw (the lower bridge, 197, under surprise; the others 2.7 px at most). The eye corners, the forehead and the upper bridge are left out
-/// (orbicularis oculi, frontalis and procerus move them by 4-15 px), and so is the jaw line,
-/// which on a real face moves with the jaw.
+/// full strength or the jaw (the lower bridge, 197, under surprise; the others 2.7 px at
+/// most). The eye corners, the forehead and the upper bridge are left out (orbicularis oculi,
+/// frontalis and procerus move them by 4-15 px), and so is the jaw line, which on a real face
+/// moves with the jaw.
 pub const STABLE_VERTICES: [u32; 20] =
     [197, 195, 5, 4, 1, 19, 21, 251, 162, 389, 127, 356, 34, 264, 234, 454, 227, 447, 93, 323];
 
